@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.18)
+project(sdstylize VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SDSTYLIZE_MESHLAB_PLUGIN "Build the MeshLab filter plugin (needs MeshLab sources and pymeshlab)" ON)
+option(SDSTYLIZE_TESTS "Build the core unit tests" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# SuiteSparse/CHOLMOD (Debian: libsuitesparse-dev) has no CMake config in 5.x.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+add_library(SuiteSparse::CHOLMOD UNKNOWN IMPORTED)
+set_target_properties(SuiteSparse::CHOLMOD PROPERTIES
+  IMPORTED_LOCATION "${CHOLMOD_LIBRARY}"
+  INTERFACE_INCLUDE_DIRECTORIES "${CHOLMOD_INCLUDE_DIR}")
+
+set(SDSTYLIZE_WARNINGS -Wall -Wextra)
+
+add_subdirectory(core)
+if(SDSTYLIZE_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SDSTYLIZE_MESHLAB_PLUGIN)
+  add_subdirectory(meshlab)
+endif()

@@ -1,0 +1,44 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Bone weights by heat equilibrium: Baran and Popovic, "Automatic rigging and animation of 3D
+// characters", SIGGRAPH 2007 (the paper's [3]).
+#pragma once
+
+#include "sdstylize/bvh.h"
+#include "sdstylize/skeleton.h"
+
+namespace sds {
+
+struct BoneHeatOptions {
+  /// c in H_ii = c / d(v_i)^2. With barycentric vertex areas, 3 is Pinocchio's c = 1 (it
+  /// weighs H by the whole one-ring area): weights blend over about a limb radius.
+  double heat = 3.0;
+  /// Weights below this are dropped and the rest renormalised: far bones then cannot drag a
+  /// vertex (small head weights on a shrunk shoulder fold the surface).
+  double min_weight = 0.01;
+};
+
+struct BoneHeat {
+  WeightMatrix weights;       // n x bones, non-negative, rows sum to 1
+  int hidden_vertices = 0;    // vertices that see no bone (their weights diffuse in)
+  int fallback_components = 0;  // components that see no bone at all: nearest bone used
+};
+
+/// Solves (C + M H) w_j = M H p_j for every bone j with one factorization: C the cotangent
+/// stiffness, M the vertex areas (this form does not depend on the mesh's scale), H_ii = c/d^2
+/// with d the distance from v_i to the nearest bone it sees (the segment to the bone crosses
+/// no triangle), and p_ij = 1 when bone j is that bone (ties share). Unreferenced vertices and
+/// components that see no bone take their nearest bone, visible or not.
+BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& skeleton,
+                           const TriangleBVH& bvh, const BoneHeatOptions& options = {});
+
+/// Nearest point of segment a-b to v, as its parameter t in [0, 1].
+inline double segment_parameter(const Eigen::Vector3d& v, const Eigen::Vector3d& a,
+                                const Eigen::Vector3d& b) {
+  const Eigen::Vector3d d = b - a;
+  const double dd = d.squaredNorm();
+  if (!(dd > 0)) return 0.0;
+  const double t = (v - a).dot(d) / dd;
+  return t < 0 ? 0.0 : (t > 1 ? 1.0 : t);
+}
+
+}  // namespace sds

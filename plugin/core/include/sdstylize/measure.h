@@ -1,0 +1,35 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Proportions measured on a mesh (not on its skeleton), and fold detection: what a user sees.
+#pragma once
+
+#include "sdstylize/rig.h"
+
+namespace sds {
+
+/// The character's axes, from its input skeleton: the deformation has no rotation, so the
+/// same axes serve the input and the output.
+struct BodyAxes {
+  Eigen::Vector3d up;       // from the feet to the top of the body
+  Eigen::Vector3d lateral;  // from the character's right to its left, orthogonal to up
+};
+
+BodyAxes body_axes(const Skeleton& skeleton);
+
+struct MeshProportions {
+  double height = 0;       // extent of the mesh along up
+  double head_length = 0;  // extent along up of the vertices mostly bound to the head bone
+  double body_width = 0;   // extent along lateral of the torso (body, shoulder, hip bones)
+
+  double head() const { return height / head_length; }         // measured rho_H
+  double body_width_ratio() const { return body_width / head_length; }  // measured delta_WB
+};
+
+/// Measures V (the input, or an output with the input's connectivity) with the rig's
+/// vertex-to-bone assignment.
+MeshProportions measure_proportions(const Vertices& V, const Rig& rig, const BodyAxes& axes);
+
+/// Faces whose normal turned by more than 90 degrees between `before` and `after`: folds, since
+/// the stylization rotates nothing. Degenerate faces are not counted.
+int count_inverted_faces(const Vertices& before, const Vertices& after, const Faces& F);
+
+}  // namespace sds

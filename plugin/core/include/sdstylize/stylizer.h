@@ -1,0 +1,106 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// SD stylization of a character mesh: Shen, Lo, Huang and Chen, "SD-style conversion of 3D
+// character models" (National Taiwan University). The whole pipeline, MeshLab-free.
+#pragma once
+
+#include "sdstylize/energy_terms.h"
+#include "sdstylize/measure.h"
+#include "sdstylize/mesh_diagnosis.h"
+#include "sdstylize/sparse_cholesky.h"
+
+#include <string>
+#include <vector>
+
+namespace sds {
+
+/// Weights of the energy terms, Eq. 14 (defaults: the paper's).
+struct TermWeights {
+  double proportion = 1.0;    // w_p,  Eq. 5
+  double head_sphere = 0.3;   // w_fH, Eq. 7
+  double limb_capsule = 0.2;  // w_fL, Eq. 9
+  double smooth = 10.0;       // w_s,  Eq. 10 (at the reference resolution, see kSmoothingVertices)
+  double signature = 1.0;     // w_a,  Eq. 13
+};
+
+/// Eq. 10 with the uniform Laplacian scales as (edge length)^4, so the same w_s smooths a dense
+/// mesh far less than a coarse one. w_s means what it means on the paper's meshes at this many
+/// vertices: each vertex's smoothing weight is scaled by (l / h_i)^4, h_i its mean edge length
+/// and l the edge length of the same surface evenly meshed with kSmoothingVertices vertices.
+constexpr double kSmoothingVertices = 25000.0;
+
+/// Everything the factorization depends on. Changing any of it means a new Stylizer.
+struct StylizeSetup {
+  Vertices V;
+  Faces F;
+  Skeleton skeleton;
+  std::vector<char> marked;          // signature marks per vertex (empty: none)
+  Eigen::VectorXd smoothing_weight;  // w_i of Eq. 10, >= 0 (empty: all 1)
+  TermWeights weights;
+  double head_radius = 0.0;  // > 0 replaces the fitted head sphere radius
+};
+
+/// What a re-solve may change: the factorization is reused.
+struct StylizeParameters {
+  Proportions proportions;
+  double stretch = 0.0;  // S, Eq. 11: lengthens the marked part along its bone
+  double enlarge = 0.0;  // S_E, Eq. 12: pushes the marked part away from its bone
+};
+
+/// Seconds spent per phase.
+struct PhaseTimes {
+  double weights = 0;   // visibility + bone heat + binding
+  double assembly = 0;  // Laplacians and the normal matrix
+  double factor = 0;    // Cholesky factorization
+  double solve = 0;     // targets, right-hand sides and the three solves
+};
+
+struct StylizeResult {
+  Vertices V;                            // the SD mesh, same connectivity
+  TargetSkeleton target;                 // Eq. 1 target skeleton S'
+  Skeleton posed;                        // S' with the signature stretch
+  SkeletonProportions input_proportions;  // Eq. 1 sums of the input skeleton
+  MeshProportions measured_input, measured_output;
+  int inverted_faces = 0;
+  double relative_residual = 0;  // |A x - b| / |b| of the solve
+  PhaseTimes times;              // weights/assembly/factor of the setup, solve of this call
+  std::vector<std::string> warnings;
+};
+
+class Stylizer {
+ public:
+  /// Binds the skeleton and factors the energy's normal matrix (the expensive part). Throws
+  /// Error for input it cannot work with; the message names the problem and the fix.
+  explicit Stylizer(StylizeSetup setup);
+
+  /// Solves for the SD mesh. Milliseconds: only the right-hand sides change.
+  StylizeResult stylize(const StylizeParameters& parameters) const;
+
+  const StylizeSetup& setup() const { return setup_; }
+  const Rig& rig() const { return rig_; }
+  const MeshDiagnosis& diagnosis() const { return diagnosis_; }
+  int marked_vertex_count() const { return marked_count_; }
+  /// Problems with the input that the stylization works around (holes, several parts, ...).
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  const PhaseTimes& setup_times() const { return times_; }
+
+ private:
+  StylizeSetup setup_;
+  MeshDiagnosis diagnosis_;
+  Rig rig_;
+  MarkedBones marks_;
+  BodyAxes axes_;
+  MeshProportions measured_input_;
+  SparseMatrix A_;
+  SparseCholesky solver_;
+  int marked_count_ = 0;
+  std::vector<std::string> warnings_;
+  PhaseTimes times_;
+};
+
+/// Throws Error naming the weight when a term weight is negative or not finite, or w_p is 0.
+void check_term_weights(const TermWeights& w);
+
+/// Throws Error naming the parameter when S or S_E is outside [0, 10].
+void check_emphasis(double stretch, double enlarge);
+
+}  // namespace sds

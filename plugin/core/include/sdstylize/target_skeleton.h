@@ -1,0 +1,49 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The target skeleton S' of Sec. 3.2: bone lengths from the SD proportions of Eq. 1.
+#pragma once
+
+#include "sdstylize/skeleton.h"
+
+namespace sds {
+
+/// The user's SD proportions (Sec. 3). Ranges: head in [1.5, 5]; body_to_feet in [0.3, 5] or 0
+/// to keep the input's own ratio; body_width in [0.2, 1] (the paper says [0.3, 1] but its own
+/// Fig. 8 uses 0.2).
+struct Proportions {
+  double head = 2.5;          // rho_H: character height / head length
+  double body_to_feet = 0.0;  // rho_BF: body length / feet (leg) length
+  double body_width = 0.55;   // delta_WB: shoulder width / head length
+};
+
+/// Throws Error naming the parameter (by its filter keyword) and its range.
+void check_proportions(const Proportions& p);
+
+/// The sums of Eq. 1 measured on a skeleton. Left/right pairs use their mean length (Sec. 3.1
+/// symmetrization) and a height-related pair counts once, as one leg of the height chain.
+struct SkeletonProportions {
+  double head_length = 0;   // L(b_H)
+  double body_sum = 0;      // sum over height-related body bones
+  double feet_sum = 0;      // sum over height-related feet bones
+  double shoulder_sum = 0;  // sum over shoulder bones (both sides: the body width)
+
+  double head() const { return (head_length + body_sum + feet_sum) / head_length; }
+  double body_to_feet() const { return body_sum / feet_sum; }
+  double body_width() const { return shoulder_sum / head_length; }
+};
+
+SkeletonProportions skeleton_proportions(const Skeleton& s);
+
+struct TargetSkeleton {
+  Skeleton skeleton;             // joints J' (root in place, bones keep their directions)
+  Eigen::VectorXd length_scale;  // k_j = L(b'_j) / L(b_j)
+  Eigen::VectorXd width_scale;   // R_j: shoulder scale for every bone but the head (1)
+  SkeletonProportions proportions;
+};
+
+/// Solves Eq. 1 for the target bone lengths. The head bone keeps its length; each label group
+/// is scaled uniformly to its target sum: body (and tail) to sum_B, feet and hand to sum_F
+/// (stubby limbs), shoulder and hip to sum_S; left and right get their mean length. Joints
+/// are rebuilt from the root outward, so children translate with their parents.
+TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p);
+
+}  // namespace sds

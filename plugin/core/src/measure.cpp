@@ -1,0 +1,74 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "sdstylize/measure.h"
+
+#include <limits>
+
+namespace sds {
+namespace {
+
+Eigen::Vector3d joint(const Skeleton& s, const char* name) {
+  return s.joints.row(s.layout->joint_index(name));
+}
+
+struct Extent {
+  double lo = std::numeric_limits<double>::infinity();
+  double hi = -std::numeric_limits<double>::infinity();
+  void add(double x) {
+    lo = std::min(lo, x);
+    hi = std::max(hi, x);
+  }
+  double length() const { return hi > lo ? hi - lo : 0.0; }
+};
+
+}  // namespace
+
+BodyAxes body_axes(const Skeleton& s) {
+  Eigen::Vector3d feet, top, lateral;
+  if (s.layout->name == "quadruped") {
+    feet = 0.25 * (joint(s, "l_front_paw") + joint(s, "r_front_paw") + joint(s, "l_hind_paw") +
+                   joint(s, "r_hind_paw"));
+    top = 0.5 * (joint(s, "pelvis") + joint(s, "chest"));
+    lateral = joint(s, "l_shoulder") - joint(s, "r_shoulder") + joint(s, "l_hip") -
+              joint(s, "r_hip");
+  } else {
+    feet = 0.5 * (joint(s, "l_ankle") + joint(s, "r_ankle"));
+    top = joint(s, "head_top");
+    lateral = joint(s, "l_shoulder") - joint(s, "r_shoulder");
+  }
+  BodyAxes axes;
+  axes.up = (top - feet).normalized();
+  axes.lateral = (lateral - lateral.dot(axes.up) * axes.up).normalized();
+  return axes;
+}
+
+MeshProportions measure_proportions(const Vertices& V, const Rig& rig, const BodyAxes& axes) {
+  const SkeletonTemplate& t = *rig.skeleton.layout;
+  Extent height, head, width;
+  for (Eigen::Index i = 0; i < V.rows(); ++i) {
+    const Eigen::Vector3d v = V.row(i);
+    const double up = v.dot(axes.up);
+    height.add(up);
+    const int j = rig.dominant_bone[i];
+    const BoneLabel label = t.bones[j].label;
+    if (j == t.head_bone) head.add(up);
+    if (label == BoneLabel::Body || label == BoneLabel::Shoulder || label == BoneLabel::Hip)
+      width.add(v.dot(axes.lateral));
+  }
+  return MeshProportions{height.length(), head.length(), width.length()};
+}
+
+int count_inverted_faces(const Vertices& before, const Vertices& after, const Faces& F) {
+  int count = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    auto normal = [&](const Vertices& V) {
+      const Eigen::Vector3d a = V.row(F(f, 0));
+      return Eigen::Vector3d((Eigen::Vector3d(V.row(F(f, 1))) - a)
+                                 .cross(Eigen::Vector3d(V.row(F(f, 2))) - a));
+    };
+    const Eigen::Vector3d n0 = normal(before), n1 = normal(after);
+    if (n0.norm() > 0 && n1.norm() > 0 && n0.dot(n1) < 0) ++count;
+  }
+  return count;
+}
+
+}  // namespace sds

@@ -1,0 +1,175 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "sdstylize/stylizer.h"
+
+#include "sdstylize/bvh.h"
+#include "sdstylize/laplacian.h"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+namespace sds {
+namespace {
+
+class Stopwatch {
+ public:
+  double lap() {
+    const auto now = std::chrono::steady_clock::now();
+    const double s = std::chrono::duration<double>(now - start_).count();
+    start_ = now;
+    return s;
+  }
+
+ private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+void check_weight(const char* name, double value) {
+  if (std::isfinite(value) && value >= 0.0 && value <= 1e6) return;
+  std::ostringstream s;
+  s << name << " = " << value << " is outside its range [0, 1e6]";
+  throw Error(s.str());
+}
+
+SparseMatrix diagonal(const Eigen::VectorXd& d) {
+  SparseMatrix D(d.size(), d.size());
+  D.setIdentity();
+  D.diagonal() = d;
+  return D;
+}
+
+Eigen::VectorXd mask_vector(const std::vector<char>& mask) {
+  Eigen::VectorXd v(mask.size());
+  for (size_t i = 0; i < mask.size(); ++i) v[i] = mask[i] ? 1.0 : 0.0;
+  return v;
+}
+
+std::string count_text(int count, const char* what) {
+  return std::to_string(count) + " " + what;
+}
+
+}  // namespace
+
+void check_term_weights(const TermWeights& w) {
+  check_weight("w_proportion", w.proportion);
+  check_weight("w_head_sphere", w.head_sphere);
+  check_weight("w_limb_capsule", w.limb_capsule);
+  check_weight("w_smooth", w.smooth);
+  check_weight("w_signature", w.signature);
+  if (!(w.proportion > 0.0))
+    throw Error("w_proportion must be positive: the body proportion term (Eq. 5) is the only "
+                "one that holds every vertex");
+}
+
+void check_emphasis(double stretch, double enlarge) {
+  for (const auto& [name, value] : {std::pair{"stretch_factor", stretch}, {"enlarge_factor", enlarge}})
+    if (!(std::isfinite(value) && value >= 0.0 && value <= 10.0)) {
+      std::ostringstream s;
+      s << name << " = " << value << " is outside its range [0, 10]";
+      throw Error(s.str());
+    }
+}
+
+Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
+  Stopwatch clock;
+  const Vertices& V = setup_.V;
+  const Faces& F = setup_.F;
+  const int n = static_cast<int>(V.rows());
+  check_term_weights(setup_.weights);
+  if (!(std::isfinite(setup_.head_radius) && setup_.head_radius >= 0.0))
+    throw Error("head_radius must be 0 (fit it) or a positive length");
+  diagnosis_ = diagnose_mesh(V, F);
+  if (!setup_.skeleton.layout) throw Error("internal: no skeleton");
+  check_skeleton_fits_mesh(setup_.skeleton, V);
+  if (setup_.marked.empty()) setup_.marked.assign(n, 0);
+  if (static_cast<int>(setup_.marked.size()) != n) throw Error("internal: marks per vertex");
+  if (setup_.smoothing_weight.size() == 0) setup_.smoothing_weight.setOnes(n);
+  if (setup_.smoothing_weight.size() != n) throw Error("internal: smoothing weight per vertex");
+  if (!setup_.smoothing_weight.allFinite() || setup_.smoothing_weight.minCoeff() < 0.0)
+    throw Error("the per-vertex importance (vertex quality) must be finite and >= 0: 0 keeps a "
+                "detail, 1 smooths it as usual");
+
+  const MeshDiagnosis& d = diagnosis_;
+  if (d.component_count > 1)
+    warnings_.push_back(count_text(d.component_count, "connected components") +
+                        ": parts that see no bone are bound to their nearest bone");
+  if (d.non_manifold_edge_count > 0)
+    warnings_.push_back(count_text(d.non_manifold_edge_count, "non-manifold edges") +
+                        " (Filters > Cleaning and Repairing can fix them)");
+  if (d.boundary_edge_count > 0)
+    warnings_.push_back(count_text(d.boundary_edge_count, "boundary edges") +
+                        ": the mesh has holes; visibility of the bones may leak through them");
+  if (d.degenerate_face_count > 0)
+    warnings_.push_back(count_text(d.degenerate_face_count, "degenerate faces") +
+                        " are ignored by the bone weights");
+  if (d.unreferenced_vertex_count > 0)
+    warnings_.push_back(count_text(d.unreferenced_vertex_count, "unreferenced vertices") +
+                        " follow their nearest bone");
+
+  const TriangleBVH bvh(V, F);
+  BoneHeat heat = bone_heat_weights(V, F, setup_.skeleton, bvh);
+  if (heat.hidden_vertices > 0)
+    warnings_.push_back(count_text(heat.hidden_vertices, "vertices") +
+                        " see no bone; their weights come from their neighbours");
+  rig_ = bind_rig(V, setup_.skeleton, std::move(heat.weights), setup_.head_radius);
+  marks_ = marked_bones(rig_, setup_.marked);
+  for (char m : setup_.marked) marked_count_ += m ? 1 : 0;
+  axes_ = body_axes(setup_.skeleton);
+  measured_input_ = measure_proportions(V, rig_, axes_);
+  times_.weights = clock.lap();
+
+  // A = w_p I + w_fH D_H + w_fL D_L + w_a D_a + w_s L^T W L (normal equations of Eq. 14).
+  const TermWeights& w = setup_.weights;
+  const SparseMatrix L = uniform_laplacian(n, F);
+  const Eigen::VectorXd h = mean_incident_edge_length(V, F);
+  const double reference_edge = std::sqrt(2.0 * surface_area(V, F) / (std::sqrt(3.0) * kSmoothingVertices));
+  Eigen::VectorXd smooth(n);
+  for (int i = 0; i < n; ++i)
+    smooth[i] = h[i] > 0 ? w.smooth * setup_.smoothing_weight[i] * std::pow(reference_edge / h[i], 4) : 0.0;
+  const Eigen::VectorXd data = w.proportion * Eigen::VectorXd::Ones(n) +
+                               w.head_sphere * mask_vector(rig_.head_vertices) +
+                               w.limb_capsule * mask_vector(rig_.limb_vertices) +
+                               w.signature * mask_vector(setup_.marked);
+  A_ = SparseMatrix(L.transpose() * diagonal(smooth) * L) + diagonal(data);
+  times_.assembly = clock.lap();
+
+  solver_.factor(A_, "energy (Eq. 14)");
+  times_.factor = clock.lap();
+}
+
+StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
+  Stopwatch clock;
+  check_emphasis(p.stretch, p.enlarge);
+  StylizeResult r;
+  r.target = target_skeleton(setup_.skeleton, p.proportions);
+  r.input_proportions = skeleton_proportions(setup_.skeleton);
+  const PosedBones pose = pose_bones(rig_, r.target, marks_, p.stretch);
+  r.posed = pose.skeleton;
+  if (marked_count_ == 0 && (p.stretch > 0 || p.enlarge > 0))
+    r.warnings.push_back("stretch_factor / enlarge_factor have no effect: no faces are selected "
+                         "(select the signature feature's faces first)");
+
+  const TermWeights& w = setup_.weights;
+  const int n = static_cast<int>(setup_.V.rows());
+  Eigen::MatrixXd b = w.proportion * body_proportion_targets(rig_, pose);
+  const Vertices head = head_sphere_targets(setup_.V, rig_, pose);
+  const Vertices limb = limb_capsule_targets(rig_, pose);
+  const Vertices signature = signature_targets(rig_, pose, marks_, setup_.marked, p.enlarge);
+  for (int i = 0; i < n; ++i) {
+    if (rig_.head_vertices[i]) b.row(i) += w.head_sphere * head.row(i);
+    if (rig_.limb_vertices[i]) b.row(i) += w.limb_capsule * limb.row(i);
+    if (setup_.marked[i]) b.row(i) += w.signature * signature.row(i);
+  }
+  const Eigen::MatrixXd X = solver_.solve(b);
+  r.relative_residual = (A_ * X - b).norm() / std::max(b.norm(), 1e-300);
+  r.V = X;
+  r.times = times_;
+  r.times.solve = clock.lap();
+
+  r.measured_input = measured_input_;
+  r.measured_output = measure_proportions(r.V, rig_, axes_);
+  r.inverted_faces = count_inverted_faces(setup_.V, r.V, setup_.F);
+  return r;
+}
+
+}  // namespace sds

@@ -1,0 +1,94 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "sdstylize/target_skeleton.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace sds {
+namespace {
+
+void check_range(const char* name, double value, double lo, double hi, const char* extra = "") {
+  if (std::isfinite(value) && value >= lo && value <= hi) return;
+  std::ostringstream s;
+  s << name << " = " << value << " is outside its range [" << lo << ", " << hi << "]" << extra;
+  throw Error(s.str());
+}
+
+/// Sec. 3.1: corresponding left/right bones count with their average length.
+double symmetric_length(const Skeleton& s, int bone) {
+  const int m = s.layout->bones[bone].mirror;
+  return m < 0 ? s.length(bone) : 0.5 * (s.length(bone) + s.length(m));
+}
+
+}  // namespace
+
+void check_proportions(const Proportions& p) {
+  check_range("head_proportion", p.head, 1.5, 5.0);
+  if (p.body_to_feet != 0.0)
+    check_range("body_to_feet_proportion", p.body_to_feet, 0.3, 5.0,
+                " (or 0 to keep the input's own ratio)");
+  check_range("body_width_proportion", p.body_width, 0.2, 1.0);
+}
+
+SkeletonProportions skeleton_proportions(const Skeleton& s) {
+  const SkeletonTemplate& t = *s.layout;
+  SkeletonProportions p;
+  p.head_length = s.length(t.head_bone);
+  for (int j = 0; j < t.bone_count(); ++j) {
+    const BoneSpec& bone = t.bones[j];
+    const double length = symmetric_length(s, j);
+    // A height-related pair is one leg of the height chain: each side counts half.
+    const double share = bone.mirror < 0 ? 1.0 : 0.5;
+    if (bone.height_related && bone.label == BoneLabel::Body) p.body_sum += share * length;
+    if (bone.height_related && bone.label == BoneLabel::Feet) p.feet_sum += share * length;
+    if (bone.label == BoneLabel::Shoulder) p.shoulder_sum += length;
+  }
+  return p;
+}
+
+TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p) {
+  check_proportions(p);
+  const SkeletonTemplate& t = *s.layout;
+  const SkeletonProportions in = skeleton_proportions(s);
+  if (!(in.head_length > 0 && in.body_sum > 0 && in.feet_sum > 0 && in.shoulder_sum > 0))
+    throw Error("the skeleton has a zero-length head, body, feet or shoulder group");
+
+  // Eq. 1 solved for the target sums.
+  const double rho_bf = p.body_to_feet == 0.0 ? in.body_to_feet() : p.body_to_feet;
+  const double feet_target = (p.head - 1.0) * in.head_length / (1.0 + rho_bf);
+  const double body_target = rho_bf * feet_target;
+  const double shoulder_target = p.body_width * in.head_length;
+
+  const double body_scale = body_target / in.body_sum;
+  const double feet_scale = feet_target / in.feet_sum;
+  const double shoulder_scale = shoulder_target / in.shoulder_sum;
+
+  TargetSkeleton out;
+  out.skeleton.layout = s.layout;
+  out.skeleton.joints = s.joints;
+  out.length_scale.resize(t.bone_count());
+  out.width_scale.resize(t.bone_count());
+  for (int j = 0; j < t.bone_count(); ++j) {
+    double group_scale = 1.0;
+    switch (t.bones[j].label) {
+      case BoneLabel::Head: group_scale = 1.0; break;
+      case BoneLabel::Body:
+      case BoneLabel::Tail: group_scale = body_scale; break;
+      case BoneLabel::Feet:
+      case BoneLabel::Hand: group_scale = feet_scale; break;
+      case BoneLabel::Shoulder:
+      case BoneLabel::Hip: group_scale = shoulder_scale; break;
+    }
+    const double target_length = j == t.head_bone ? s.length(j) : group_scale * symmetric_length(s, j);
+    out.length_scale[j] = target_length / s.length(j);
+    out.width_scale[j] = j == t.head_bone ? 1.0 : shoulder_scale;
+    const BoneSpec& bone = t.bones[j];
+    out.skeleton.joints.row(bone.to) =
+        out.skeleton.joints.row(bone.from) +
+        out.length_scale[j] * (s.joints.row(bone.to) - s.joints.row(bone.from));
+  }
+  out.proportions = skeleton_proportions(out.skeleton);
+  return out;
+}
+
+}  // namespace sds

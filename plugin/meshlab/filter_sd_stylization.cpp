@@ -1,0 +1,257 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "filter_sd_stylization.h"
+
+#include "mesh_conversion.h"
+
+#include <sdstylize/stylizer.h>
+
+#include <new>
+
+namespace {
+
+const QStringList kTemplates = {"biped", "quadruped"};
+
+QString html_paper() {
+  return "<br><br>See:<br><i>Shen, Lo, Huang, Chen</i><br>"
+         "<b>\"SD-style conversion of 3D character models\"</b>, National Taiwan University.<br>"
+         "Bone weights: <i>Ilya Baran, Jovan Popovi&#263;</i>, <b>\"Automatic rigging and "
+         "animation of 3D characters\"</b>, ACM SIGGRAPH 2007.";
+}
+
+void progress(vcg::CallBackPos* cb, int percent, const char* what) {
+  if (cb) cb(percent, what);
+}
+
+}  // namespace
+
+FilterSDStylizationPlugin::FilterSDStylizationPlugin() {
+  typeList = {FP_SD_STYLIZATION};
+  for (ActionIDType t : types()) actionList.push_back(new QAction(filterName(t), this));
+}
+
+FilterSDStylizationPlugin::~FilterSDStylizationPlugin() = default;
+
+QString FilterSDStylizationPlugin::pluginName() const { return "FilterSDStylization"; }
+
+QString FilterSDStylizationPlugin::vendor() const { return "SD Stylize developers"; }
+
+QString FilterSDStylizationPlugin::filterName(ActionIDType filter) const {
+  return filter == FP_SD_STYLIZATION ? "SD Stylization" : QString();
+}
+
+QString FilterSDStylizationPlugin::pythonFilterName(ActionIDType filter) const {
+  return filter == FP_SD_STYLIZATION ? "apply_coord_sd_stylization" : QString();
+}
+
+QString FilterSDStylizationPlugin::filterInfo(ActionIDType filter) const {
+  if (filter != FP_SD_STYLIZATION) return QString();
+  return "Turns a character mesh into its <b>SD (super-deformed, chibi) version</b>: a big round "
+         "head, a short chubby body, stubby limbs and fewer details, keeping the connectivity "
+         "and every vertex and face attribute but the positions.<br><br>"
+         "The character's skeleton comes from a <i>skeleton file</i> (JSON: the template and the "
+         "position of each of its joints). The <b>selected faces</b> mark the character's "
+         "signature features (a long neck, a hump, big ears): the stretch and enlarge factors "
+         "exaggerate them along and across their bones.<br><br>"
+         "The body proportions are the paper's: <i>head proportion</i> = height / head length, "
+         "<i>body-to-feet proportion</i> = body length / leg length, <i>body width proportion</i> "
+         "= shoulder width / head length. The filter reports the proportions it reached on the "
+         "skeleton and the ones measured on the output mesh, and the number of folded faces."
+         "<br><br>Changing only the proportions or the factors reuses the previous binding and "
+         "factorization: the re-run (and the preview) takes milliseconds." +
+         html_paper();
+}
+
+FilterPlugin::FilterClass FilterSDStylizationPlugin::getClass(const QAction*) const {
+  return FilterPlugin::Smoothing;
+}
+
+FilterPlugin::FilterArity FilterSDStylizationPlugin::filterArity(const QAction*) const {
+  return SINGLE_MESH;
+}
+
+int FilterSDStylizationPlugin::getPreConditions(const QAction*) const {
+  return MeshModel::MM_FACENUMBER;
+}
+
+int FilterSDStylizationPlugin::postCondition(const QAction*) const {
+  return MeshModel::MM_VERTCOORD | MeshModel::MM_VERTNORMAL | MeshModel::MM_FACENORMAL;
+}
+
+RichParameterList FilterSDStylizationPlugin::initParameterList(const QAction*, const MeshModel&) {
+  const sds::Proportions p;
+  const sds::TermWeights w;
+  RichParameterList list;
+  list.addParam(RichDynamicFloat(
+      "head_proportion", p.head, 1.5, 5.0, "Head proportion (height / head)",
+      "rho_H: the character's height divided by its head length, in [1.5, 5]. Lower gives a "
+      "bigger head: 2 to 3 is classic SD, 1.5 extreme (an adult is about 7)."));
+  list.addParam(RichDynamicFloat(
+      "body_to_feet_proportion", p.body_to_feet, 0.0, 5.0, "Body-to-feet proportion",
+      "rho_BF: body (torso and neck) length divided by leg length, in [0.3, 5]. Higher gives a "
+      "longer body on shorter legs. 0 keeps the input's own ratio."));
+  list.addParam(RichDynamicFloat(
+      "body_width_proportion", p.body_width, 0.2, 1.0, "Body width proportion (shoulders / head)",
+      "delta_WB: shoulder width divided by head length, in [0.2, 1] (the paper's range is "
+      "[0.3, 1]; its Fig. 8 uses 0.2). Lower gives a narrower, smaller body under the head."));
+  list.addParam(RichDynamicFloat(
+      "stretch_factor", 0.0, 0.0, 10.0, "Stretch factor (selected part, along its bone)",
+      "S: the selected faces' part of each bone becomes (1 + S) times as long as without "
+      "emphasis; the rest of the bone keeps its SD length and its children follow. In [0, 10]; "
+      "0 = no emphasis. The paper's giraffe neck uses 1."));
+  list.addParam(RichDynamicFloat(
+      "enlarge_factor", 0.0, 0.0, 10.0, "Enlarge factor (selected part, across its bone)",
+      "S_E: the selected faces move away from their bone by up to (1 + S_E) times their "
+      "distance, most where they are farthest from it (a camel's hump grows). In [0, 10]; 0 = "
+      "no emphasis. The paper's camel uses 0.5."));
+  list.addParam(RichFloat(
+      "head_radius", 0.0, "Head sphere radius",
+      "Radius r of the sphere the head is fitted to (Eq. 6), in mesh units. 0 fits it to the "
+      "head by least squares."));
+  list.addParam(RichFloat("w_proportion", w.proportion, "Weight: body proportion",
+                          "w_p of Eq. 14: follow the target skeleton (Eq. 3-5). Must be > 0."));
+  list.addParam(RichFloat("w_head_sphere", w.head_sphere, "Weight: round head",
+                          "w_fH of Eq. 14: pull the head onto a sphere (Eq. 6-7). >= 0."));
+  list.addParam(RichFloat("w_limb_capsule", w.limb_capsule, "Weight: capsule limbs",
+                          "w_fL of Eq. 14: pull arms and legs onto capsules (Eq. 8-9). >= 0."));
+  list.addParam(RichFloat(
+      "w_smooth", w.smooth, "Weight: detail smoothing",
+      "w_s of Eq. 14: remove surface detail (Eq. 10). >= 0. It means the same at every "
+      "resolution: it is calibrated to meshes of 25,000 vertices like the paper's."));
+  list.addParam(RichFloat("w_signature", w.signature, "Weight: signature emphasis",
+                          "w_a of Eq. 14: follow the emphasized selection (Eq. 12-13). >= 0."));
+  list.addParam(RichFileOpen(
+      "skeleton_file", "", QStringList{"*.json"}, "Skeleton file",
+      "JSON file with the character's skeleton: {\"format\": \"sdstylize-skeleton\", "
+      "\"version\": 1, \"template\": \"biped\", \"joints\": {\"pelvis\": [x, y, z], ...}}."));
+  list.addParam(RichEnum("template", 0, kTemplates, "Skeleton template",
+                         "biped (humans, standing) or quadruped (four-legged animals). Must "
+                         "match the skeleton file's template."));
+  list.addParam(RichBool(
+      "use_quality_as_importance", false, "Vertex quality keeps details",
+      "Use per-vertex quality as the smoothing weight w_i of Eq. 10: 0 keeps a detail (paint "
+      "it with quality 0), 1 smooths it as usual. Needs per-vertex quality."));
+  return list;
+}
+
+std::map<std::string, QVariant> FilterSDStylizationPlugin::applyFilter(
+    const QAction* action, const RichParameterList& parameters, MeshDocument& md,
+    unsigned int&, vcg::CallBackPos* cb) {
+  if (ID(action) != FP_SD_STYLIZATION) wrongActionCalled(action);
+  // A crash here would take the user's MeshLab session with it: everything becomes an
+  // MLException, and the mesh is written only after the whole solve succeeded.
+  try {
+    return stylize(parameters, *md.mm(), cb);
+  } catch (const MLException&) {
+    throw;
+  } catch (const sds::Error& e) {
+    throw MLException(QString("SD Stylization: ") + e.what());
+  } catch (const std::bad_alloc&) {
+    throw MLException("SD Stylization: out of memory; decimate the mesh first "
+                      "(Filters > Remeshing > Simplification)");
+  } catch (const std::exception& e) {
+    throw MLException(QString("SD Stylization: internal error: ") + e.what());
+  }
+}
+
+std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
+    const RichParameterList& par, MeshModel& mesh, vcg::CallBackPos* cb) {
+  sds::StylizeParameters p;
+  p.proportions.head = par.getDynamicFloat("head_proportion");
+  p.proportions.body_to_feet = par.getDynamicFloat("body_to_feet_proportion");
+  p.proportions.body_width = par.getDynamicFloat("body_width_proportion");
+  p.stretch = par.getDynamicFloat("stretch_factor");
+  p.enlarge = par.getDynamicFloat("enlarge_factor");
+  sds::check_proportions(p.proportions);
+  sds::check_emphasis(p.stretch, p.enlarge);
+
+  sds::StylizeSetup setup;
+  setup.weights.proportion = par.getFloat("w_proportion");
+  setup.weights.head_sphere = par.getFloat("w_head_sphere");
+  setup.weights.limb_capsule = par.getFloat("w_limb_capsule");
+  setup.weights.smooth = par.getFloat("w_smooth");
+  setup.weights.signature = par.getFloat("w_signature");
+  sds::check_term_weights(setup.weights);
+  setup.head_radius = par.getFloat("head_radius");
+
+  const QString skeleton_path = par.getOpenFileName("skeleton_file");
+  if (skeleton_path.isEmpty())
+    throw MLException("SD Stylization: no skeleton: set skeleton_file to the character's "
+                      "skeleton (JSON with the template's joint positions)");
+  setup.skeleton = sds::read_skeleton_file(skeleton_path.toStdString());
+  const int template_index = par.getEnum("template");
+  const QString wanted = template_index >= 0 && template_index < kTemplates.size()
+                             ? kTemplates[template_index]
+                             : QString("?");
+  if (QString::fromStdString(setup.skeleton.layout->name) != wanted)
+    throw MLException("SD Stylization: the skeleton file is a " +
+                      QString::fromStdString(setup.skeleton.layout->name) +
+                      " skeleton but template is " + wanted + "; set template to match it");
+
+  progress(cb, 5, "SD Stylization: reading the mesh");
+  sds::meshlab::MeshMatrices mm = sds::meshlab::to_matrices(mesh.cm);
+  setup.V = mm.V;
+  setup.F = mm.F;
+  setup.marked = mm.marked;
+  const bool use_quality = par.getBool("use_quality_as_importance");
+  if (use_quality) {
+    if (!mesh.hasDataMask(MeshModel::MM_VERTQUALITY))
+      throw MLException("SD Stylization: use_quality_as_importance needs per-vertex quality, "
+                        "and the mesh has none (compute or paint one first)");
+    setup.smoothing_weight = sds::meshlab::vertex_quality(mesh.cm, mm);
+  }
+
+  sds::meshlab::Digest digest;
+  digest.add(setup.V.data(), sizeof(double) * setup.V.size());
+  digest.add(setup.F.data(), sizeof(int) * setup.F.size());
+  digest.add(setup.marked.data(), setup.marked.size());
+  digest.add(setup.smoothing_weight.data(), sizeof(double) * setup.smoothing_weight.size());
+  digest.add(setup.skeleton.joints.data(), sizeof(double) * setup.skeleton.joints.size());
+  digest.add(setup.skeleton.layout->name.data(), setup.skeleton.layout->name.size());
+  digest.add_value(setup.weights);
+  digest.add_value(setup.head_radius);
+  const bool reuse = cached_stylizer_ && cached_setup_ == digest.value();
+  if (!reuse) {
+    cached_stylizer_.reset();  // free the old factorization before building a new one
+    progress(cb, 10, "SD Stylization: bone weights and factorization");
+    cached_stylizer_ = std::make_shared<const sds::Stylizer>(std::move(setup));
+    cached_setup_ = digest.value();
+  }
+  const sds::Stylizer& stylizer = *cached_stylizer_;
+  for (const std::string& w : stylizer.warnings()) log("SD Stylization: %s", w.c_str());
+
+  progress(cb, 80, "SD Stylization: solving");
+  const sds::StylizeResult r = stylizer.stylize(p);
+  for (const std::string& w : r.warnings) log("SD Stylization: %s", w.c_str());
+  sds::meshlab::write_positions(mesh.cm, mm, r.V);
+  progress(cb, 100, "SD Stylization: done");
+
+  const sds::SkeletonProportions& a = r.target.proportions;
+  log("SD Stylization: head proportion %.3f on the skeleton, %.3f measured on the mesh "
+      "(input %.3f); %d marked vertices; %d inverted faces; %s in %.3f s",
+      a.head(), r.measured_output.head(), r.measured_input.head(), stylizer.marked_vertex_count(),
+      r.inverted_faces, reuse ? "re-solved" : "solved",
+      reuse ? r.times.solve
+            : r.times.weights + r.times.assembly + r.times.factor + r.times.solve);
+  return {
+      {"head_proportion", a.head()},
+      {"body_to_feet_proportion", a.body_to_feet()},
+      {"body_width_proportion", a.body_width()},
+      {"input_head_proportion", r.input_proportions.head()},
+      {"input_body_to_feet_proportion", r.input_proportions.body_to_feet()},
+      {"input_body_width_proportion", r.input_proportions.body_width()},
+      {"measured_head_proportion", r.measured_output.head()},
+      {"measured_body_width_proportion", r.measured_output.body_width_ratio()},
+      {"input_measured_head_proportion", r.measured_input.head()},
+      {"input_measured_body_width_proportion", r.measured_input.body_width_ratio()},
+      {"marked_vertices", stylizer.marked_vertex_count()},
+      {"inverted_faces", r.inverted_faces},
+      {"relative_residual", r.relative_residual},
+      {"reused_factorization", reuse},
+      {"time_weights", reuse ? 0.0 : r.times.weights},
+      {"time_assembly", reuse ? 0.0 : r.times.assembly},
+      {"time_factor", reuse ? 0.0 : r.times.factor},
+      {"time_solve", r.times.solve},
+  };
+}
+
+MESHLAB_PLUGIN_NAME_EXPORTER(FilterSDStylizationPlugin)

@@ -1,0 +1,150 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Laplacians, mesh diagnosis and the BVH against exact identities and brute force.
+#include "sdstylize/bvh.h"
+#include "sdstylize/laplacian.h"
+#include "sdstylize/mesh_diagnosis.h"
+#include "shapes.h"
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+#include <random>
+
+using namespace sds;
+
+namespace {
+
+/// Flat n x n grid of unit squares split into triangles, in the z = 0 plane.
+test::Mesh grid(int n) {
+  test::Mesh m;
+  m.V.resize((n + 1) * (n + 1), 3);
+  for (int y = 0; y <= n; ++y)
+    for (int x = 0; x <= n; ++x) m.V.row(y * (n + 1) + x) << x, y, 0;
+  m.F.resize(2 * n * n, 3);
+  int f = 0;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const int a = y * (n + 1) + x, b = a + 1, c = a + n + 1, d = c + 1;
+      m.F.row(f++) << a, b, d;
+      m.F.row(f++) << a, d, c;
+    }
+  return m;
+}
+
+}  // namespace
+
+TEST(Laplacian, CotangentStiffnessIsTheDirichletEnergy) {
+  const test::Mesh m = grid(6);
+  const SparseMatrix C = cotangent_stiffness(m.V, m.F);
+  EXPECT_NEAR((C * Eigen::VectorXd::Ones(C.rows())).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((SparseMatrix(C.transpose()) - C).norm(), 0.0, 1e-12);
+  // f = 2x + 3y has |grad f|^2 = 13 over an area of 36: f^T C f = 13 * 36 exactly.
+  const Eigen::VectorXd f = 2 * m.V.col(0) + 3 * m.V.col(1);
+  EXPECT_NEAR(f.dot(C * f), 13.0 * 36.0, 1e-9);
+}
+
+TEST(Laplacian, CotangentStiffnessSkipsDegenerateFaces) {
+  test::Mesh m = grid(2);
+  m.F.conservativeResize(m.F.rows() + 1, 3);
+  m.F.row(m.F.rows() - 1) << 0, 1, 2;  // collinear: zero area
+  const SparseMatrix C = cotangent_stiffness(m.V, m.F);
+  EXPECT_TRUE(Eigen::MatrixXd(C).allFinite());
+  const SparseMatrix C0 = cotangent_stiffness(m.V, m.F.topRows(m.F.rows() - 1));
+  EXPECT_NEAR((C - C0).norm(), 0.0, 1e-12);
+}
+
+TEST(Laplacian, AreasAndUniformLaplacian) {
+  const test::Mesh s = test::icosphere(3);
+  EXPECT_NEAR(barycentric_areas(s.V, s.F).sum(), surface_area(s.V, s.F), 1e-12);
+  EXPECT_NEAR(surface_area(s.V, s.F), 4 * M_PI, 0.05 * 4 * M_PI);
+  const SparseMatrix L = uniform_laplacian(static_cast<int>(s.V.rows()), s.F);
+  EXPECT_NEAR((L * Eigen::VectorXd::Ones(L.rows())).norm(), 0.0, 1e-12);
+  // Vertex 0 of the icosahedron keeps valence 5.
+  EXPECT_DOUBLE_EQ(L.coeff(0, 0), 1.0);
+  int neighbours = 0;
+  for (int j = 1; j < L.cols(); ++j)
+    if (L.coeff(0, j) != 0) {
+      EXPECT_DOUBLE_EQ(L.coeff(0, j), -0.2);
+      ++neighbours;
+    }
+  EXPECT_EQ(neighbours, 5);
+  const Eigen::VectorXd h = mean_incident_edge_length(grid(1).V, grid(1).F);
+  EXPECT_NEAR(h[0], (1 + 1 + std::sqrt(2.0)) / 3, 1e-12);
+}
+
+TEST(MeshDiagnosis, CountsWhatItFinds) {
+  const test::Mesh a = test::icosphere(1);
+  const MeshDiagnosis d = diagnose_mesh(a.V, a.F);
+  EXPECT_EQ(d.component_count, 1);
+  EXPECT_EQ(d.boundary_edge_count, 0);
+  EXPECT_EQ(d.non_manifold_edge_count, 0);
+  EXPECT_EQ(d.degenerate_face_count, 0);
+
+  test::Mesh two = test::merge(a, test::translated(a, Eigen::Vector3d(3, 0, 0)));
+  two.V.conservativeResize(two.V.rows() + 1, 3);
+  two.V.row(two.V.rows() - 1) << 9, 9, 9;
+  const MeshDiagnosis d2 = diagnose_mesh(two.V, two.F);
+  EXPECT_EQ(d2.component_count, 2);
+  EXPECT_EQ(d2.unreferenced_vertex_count, 1);
+  EXPECT_EQ(d2.vertex_component[two.V.rows() - 1], -1);
+
+  test::Mesh open = a;
+  open.F.conservativeResize(open.F.rows() - 1, 3);
+  EXPECT_EQ(diagnose_mesh(open.V, open.F).boundary_edge_count, 3);
+
+  test::Mesh fin = test::icosphere(0);  // a third face on edge (0, 11): non-manifold
+  fin.V.conservativeResize(fin.V.rows() + 1, 3);
+  fin.V.row(fin.V.rows() - 1) << 5, 5, 5;
+  fin.F.conservativeResize(fin.F.rows() + 1, 3);
+  fin.F.row(fin.F.rows() - 1) << 0, 11, static_cast<int>(fin.V.rows()) - 1;
+  EXPECT_EQ(diagnose_mesh(fin.V, fin.F).non_manifold_edge_count, 1);
+}
+
+TEST(MeshDiagnosis, RefusesWhatNothingCanUse) {
+  const test::Mesh a = test::icosphere(1);
+  EXPECT_THROW(diagnose_mesh(a.V, Faces(0, 3)), Error);
+  Vertices nan = a.V;
+  nan(3, 1) = std::numeric_limits<double>::quiet_NaN();
+  try {
+    diagnose_mesh(nan, a.F);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("non-finite"), std::string::npos);
+  }
+  Faces bad = a.F;
+  bad(0, 0) = 999;
+  EXPECT_THROW(diagnose_mesh(a.V, bad), Error);
+}
+
+TEST(TriangleBVH, AgreesWithBruteForce) {
+  const test::Mesh s = test::icosphere(3);
+  const TriangleBVH bvh(s.V, s.F);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  int hits = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const Eigen::Vector3d p(u(rng), u(rng), u(rng)), q(u(rng), u(rng), u(rng));
+    int brute = 0;
+    for (Eigen::Index f = 0; f < s.F.rows(); ++f) {
+      const Eigen::Vector3d a = s.V.row(s.F(f, 0)), b = s.V.row(s.F(f, 1)), c = s.V.row(s.F(f, 2));
+      // Solve p + t (q - p) = a + u (b - a) + v (c - a) directly.
+      Eigen::Matrix3d M;
+      M << p - q, b - a, c - a;
+      const Eigen::Vector3d x = M.colPivHouseholderQr().solve(p - a);
+      if (x[0] > 1e-9 && x[0] < 1 - 1e-9 && x[1] >= 0 && x[2] >= 0 && x[1] + x[2] <= 1) ++brute;
+    }
+    EXPECT_EQ(bvh.count_crossings(p, q), brute);
+    EXPECT_EQ(bvh.segment_hits(p, q, -1), brute > 0);
+    hits += brute > 0;
+  }
+  EXPECT_GT(hits, 500);
+}
+
+TEST(TriangleBVH, SkipsTheStartVertexFaces) {
+  const test::Mesh s = test::icosphere(2);
+  const TriangleBVH bvh(s.V, s.F);
+  const Eigen::Vector3d v = s.V.row(0);
+  EXPECT_FALSE(bvh.segment_hits(v, Eigen::Vector3d::Zero(), 0));  // inward: sees the centre
+  EXPECT_TRUE(bvh.segment_hits(v, -2 * v, 0));                    // through the far side
+  EXPECT_EQ(bvh.count_crossings(Eigen::Vector3d(0.1, 0.2, 0.05), Eigen::Vector3d(5, 0.3, 0.2)), 1);
+}

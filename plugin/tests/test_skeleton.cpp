@@ -1,0 +1,149 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Skeleton templates, the JSON file, and Eq. 1's target skeleton.
+#include "sdstylize/skeleton.h"
+#include "sdstylize/target_skeleton.h"
+#include "shapes.h"
+
+#include <gtest/gtest.h>
+
+using namespace sds;
+
+namespace {
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+}  // namespace
+
+class Templates : public ::testing::TestWithParam<const SkeletonTemplate*> {};
+
+TEST_P(Templates, AreTreesWithMirroredPairs) {
+  const SkeletonTemplate& t = *GetParam();
+  std::vector<char> reached(t.joint_count(), 0);
+  reached[0] = 1;
+  for (const BoneSpec& b : t.bones) {
+    ASSERT_GE(b.from, 0);
+    ASSERT_GE(b.to, 0);
+    EXPECT_TRUE(reached[b.from]) << b.name << ": parents come before children";
+    EXPECT_FALSE(reached[b.to]) << b.name << ": each joint ends one bone";
+    reached[b.to] = 1;
+    if (b.mirror >= 0) {
+      const BoneSpec& m = t.bones[b.mirror];
+      EXPECT_EQ(m.mirror, t.bone_index(b.name));
+      EXPECT_EQ(m.label, b.label);
+      EXPECT_EQ(m.height_related, b.height_related);
+    }
+  }
+  EXPECT_EQ(t.bone_count(), t.joint_count() - 1);
+  EXPECT_EQ(t.bones[t.head_bone].label, BoneLabel::Head);
+  EXPECT_LE(t.bone_count(), 32);
+}
+
+INSTANTIATE_TEST_SUITE_P(BipedAndQuadruped, Templates,
+                         ::testing::Values(&biped_template(), &quadruped_template()));
+
+TEST(SkeletonFile, RoundTripsAndNamesItsErrors) {
+  const Skeleton s = test::biped_skeleton();
+  const Skeleton back = parse_skeleton_json(skeleton_to_json(s), "test");
+  EXPECT_EQ(back.layout, s.layout);
+  EXPECT_EQ(back.joints, s.joints);
+
+  const std::string good = skeleton_to_json(s);
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string t = good;
+    t.replace(t.find(from), from.size(), to);
+    return t;
+  };
+  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json("{", "f"); }), "not valid JSON"));
+  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(replaced("\"pelvis\"", "\"pelvsi\""), "f"); }),
+                       "unknown joint \"pelvsi\""));
+  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(replaced("\"biped\"", "\"bird\""), "f"); }),
+                       "unknown template"));
+  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(replaced("\"version\": 1", "\"version\": 2"), "f"); }),
+                       "version"));
+  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(replaced("\"joints\"", "\"jionts\""), "f"); }),
+                       "unknown key"));
+  // Drop the pelvis: "missing".
+  std::string missing = good;
+  const size_t a = missing.find("\"pelvis\""), b = missing.find("\"spine\"");
+  missing.erase(a, b - a);
+  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(missing, "f"); }),
+                       "joint \"pelvis\" of the biped template is missing"));
+  EXPECT_TRUE(contains(error_of([&] { read_skeleton_file("/nonexistent/skeleton.json"); }),
+                       "cannot read"));
+}
+
+TEST(SkeletonFile, RefusesSkeletonsOfOtherMeshes) {
+  const test::Mesh box = test::translated(test::icosphere(1, 0.5), Eigen::Vector3d(0, 0.5, 0));
+  Skeleton s = test::biped_skeleton();
+  EXPECT_NO_THROW(check_skeleton_fits_mesh(s, box.V));
+  s.joints.row(biped_template().joint_index("l_hand")) << 40, 0, 0;
+  EXPECT_TRUE(contains(error_of([&] { check_skeleton_fits_mesh(s, box.V); }),
+                       "\"l_hand\""));
+  s = test::biped_skeleton();
+  s.joints.row(biped_template().joint_index("head_top")) = s.joints.row(biped_template().joint_index("head"));
+  EXPECT_TRUE(contains(error_of([&] { check_skeleton_fits_mesh(s, box.V); }), "zero length"));
+}
+
+TEST(TargetSkeleton, MeetsEquationOneExactly) {
+  const Skeleton s = test::biped_skeleton();
+  const SkeletonProportions in = skeleton_proportions(s);
+  for (double rho_h : {1.5, 2.0, 2.5, 3.7, 5.0})
+    for (double rho_bf : {0.0, 0.3, 1.0, 5.0})
+      for (double delta : {0.2, 0.55, 1.0}) {
+        const TargetSkeleton t = target_skeleton(s, {rho_h, rho_bf, delta});
+        const SkeletonProportions& p = t.proportions;
+        const double bf = rho_bf == 0.0 ? in.body_to_feet() : rho_bf;
+        EXPECT_NEAR(p.head() / rho_h, 1.0, 1e-12);
+        EXPECT_NEAR(p.body_to_feet() / bf, 1.0, 1e-12);
+        EXPECT_NEAR(p.body_width() / delta, 1.0, 1e-12);
+        EXPECT_NEAR(p.head_length, in.head_length, 1e-15);
+        // Bones keep their directions; left and right end equally long.
+        const SkeletonTemplate& tl = *s.layout;
+        for (int j = 0; j < tl.bone_count(); ++j) {
+          const Eigen::Vector3d d0 = (s.b(j) - s.a(j)).normalized();
+          const Eigen::Vector3d d1 = (t.skeleton.b(j) - t.skeleton.a(j)).normalized();
+          EXPECT_NEAR((d0 - d1).norm(), 0.0, 1e-12) << tl.bones[j].name;
+          if (tl.bones[j].mirror >= 0) {
+            EXPECT_NEAR(t.skeleton.length(j), t.skeleton.length(tl.bones[j].mirror), 1e-12);
+          }
+          EXPECT_DOUBLE_EQ(t.width_scale[j], j == tl.head_bone ? 1.0 : p.shoulder_sum / in.shoulder_sum);
+        }
+        EXPECT_EQ(t.skeleton.joints.row(0), s.joints.row(0));  // the root stays
+      }
+}
+
+TEST(TargetSkeleton, ChildrenFollowTheirParents) {
+  const Skeleton s = test::biped_skeleton();
+  const TargetSkeleton t = target_skeleton(s, {2.0, 0.0, 0.5});
+  const SkeletonTemplate& tl = *s.layout;
+  for (int j = 0; j < tl.bone_count(); ++j) {
+    const Eigen::Vector3d expected = t.skeleton.a(j) + t.length_scale[j] * (s.b(j) - s.a(j));
+    EXPECT_NEAR((t.skeleton.b(j) - expected).norm(), 0.0, 1e-12);
+  }
+  // Lower rho_H shortens the body (and so the character) around a fixed head.
+  const TargetSkeleton t3 = target_skeleton(s, {3.0, 0.0, 0.5});
+  const int top = tl.joint_index("head_top");
+  EXPECT_LT(t.skeleton.joints(top, 1), t3.skeleton.joints(top, 1));
+}
+
+TEST(TargetSkeleton, RefusesOutOfRangeProportions) {
+  const Skeleton s = test::biped_skeleton();
+  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {7.0, 0.0, 0.5}); }),
+                       "head_proportion = 7 is outside its range [1.5, 5]"));
+  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {2.0, 0.1, 0.5}); }),
+                       "body_to_feet_proportion"));
+  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {2.0, 0.0, 1.5}); }),
+                       "body_width_proportion"));
+  EXPECT_THROW(target_skeleton(s, {std::nan(""), 0.0, 0.5}), Error);
+}

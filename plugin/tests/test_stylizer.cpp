@@ -1,0 +1,119 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The whole solve on small meshes: exact cases, smoothing, determinism, re-solve.
+#include "sdstylize/laplacian.h"
+#include "sdstylize/stylizer.h"
+#include "shapes.h"
+
+#include <gtest/gtest.h>
+
+using namespace sds;
+
+namespace {
+
+/// An ellipsoid body around test::biped_skeleton().
+StylizeSetup ellipsoid_setup(int levels) {
+  test::Mesh m = test::icosphere(levels);
+  m.V.col(0) *= 0.3;
+  m.V.col(1) = (m.V.col(1) * 0.55).array() + 0.5;
+  m.V.col(2) *= 0.2;
+  StylizeSetup s;
+  s.V = m.V;
+  s.F = m.F;
+  s.skeleton = test::biped_skeleton();
+  return s;
+}
+
+Proportions own_proportions(const Skeleton& s) {
+  const SkeletonProportions p = skeleton_proportions(s);
+  return {p.head(), p.body_to_feet(), p.body_width()};
+}
+
+double mean_laplacian(const Vertices& V, const Faces& F) {
+  const SparseMatrix L = uniform_laplacian(static_cast<int>(V.rows()), F);
+  return (L * Eigen::MatrixXd(V)).rowwise().norm().mean();
+}
+
+}  // namespace
+
+TEST(Stylizer, KeepsTheMeshWhenTheProportionsAreTheInputsOwn) {
+  StylizeSetup setup = ellipsoid_setup(3);
+  setup.weights = {1.0, 0.0, 0.0, 0.0, 1.0};
+  const Stylizer stylizer(setup);
+  const StylizeResult r = stylizer.stylize({own_proportions(setup.skeleton), 0.0, 0.0});
+  EXPECT_NEAR((r.V - setup.V).cwiseAbs().maxCoeff(), 0.0, 1e-12);
+  EXPECT_LT(r.relative_residual, 1e-12);
+  EXPECT_EQ(r.inverted_faces, 0);
+}
+
+TEST(Stylizer, SmoothingWeightSmooths) {
+  double previous = 1e300;
+  for (double ws : {0.0, 1.0, 10.0, 100.0}) {
+    StylizeSetup setup = ellipsoid_setup(3);
+    setup.weights.smooth = ws;
+    const Stylizer stylizer(setup);
+    const StylizeResult r = stylizer.stylize({own_proportions(setup.skeleton), 0.0, 0.0});
+    const double lap = mean_laplacian(r.V, setup.F);
+    EXPECT_LT(lap, previous) << "w_smooth " << ws;
+    previous = lap;
+  }
+}
+
+TEST(Stylizer, SmoothingDoesNotDependOnResolution) {
+  // Uniform-Laplacian smoothing shrinks a sphere; the normalisation makes the shrink the same
+  // at every resolution (unnormalised it falls with edge length^4: 16x per 4x split).
+  std::vector<double> shrink;
+  for (int levels : {3, 4, 5}) {
+    StylizeSetup setup;
+    const test::Mesh m = test::icosphere(levels, 0.5, Eigen::Vector3d(0, 0.5, 0));
+    setup.V = m.V;
+    setup.F = m.F;
+    setup.skeleton = test::biped_skeleton();
+    setup.weights = {1.0, 0.0, 0.0, 2000.0, 1.0};
+    const Stylizer stylizer(setup);
+    const StylizeResult r = stylizer.stylize({own_proportions(setup.skeleton), 0.0, 0.0});
+    shrink.push_back((setup.V - r.V).rowwise().norm().mean());
+  }
+  EXPECT_GT(shrink[0], 1e-4);
+  EXPECT_NEAR(shrink[1] / shrink[0], 1.0, 0.1);
+  EXPECT_NEAR(shrink[2] / shrink[0], 1.0, 0.1);
+}
+
+TEST(Stylizer, IsDeterministicAndReSolvesExactly) {
+  const StylizeSetup setup = ellipsoid_setup(3);
+  const Stylizer a(setup), b(setup);
+  const StylizeParameters p{{2.0, 0.0, 0.5}, 0.0, 0.0};
+  const StylizeResult ra = a.stylize(p), rb = b.stylize(p);
+  EXPECT_TRUE((ra.V.array() == rb.V.array()).all());
+  a.stylize({{3.0, 1.0, 0.8}, 0.0, 0.0});
+  EXPECT_TRUE((a.stylize(p).V.array() == ra.V.array()).all());
+  EXPECT_LT(ra.relative_residual, 1e-10);
+}
+
+TEST(Stylizer, LowerHeadProportionGivesABiggerHead) {
+  const StylizeSetup setup = ellipsoid_setup(3);
+  const Stylizer stylizer(setup);
+  double previous = 0;
+  for (double rho : {3.5, 3.0, 2.5, 2.0, 1.5}) {
+    const StylizeResult r = stylizer.stylize({{rho, 0.0, 0.5}, 0.0, 0.0});
+    EXPECT_NEAR(r.target.proportions.head(), rho, 1e-9 * rho);
+    const double head_share = 1.0 / r.measured_output.head();
+    EXPECT_GT(head_share, previous) << rho;
+    previous = head_share;
+  }
+}
+
+TEST(Stylizer, RefusesBadParameters) {
+  StylizeSetup setup = ellipsoid_setup(2);
+  setup.weights.smooth = -1;
+  EXPECT_THROW(Stylizer{setup}, Error);
+  setup = ellipsoid_setup(2);
+  setup.weights.proportion = 0;
+  EXPECT_THROW(Stylizer{setup}, Error);
+  setup = ellipsoid_setup(2);
+  setup.smoothing_weight = Eigen::VectorXd::Constant(setup.V.rows(), -1.0);
+  EXPECT_THROW(Stylizer{setup}, Error);
+  const Stylizer ok(ellipsoid_setup(2));
+  EXPECT_THROW(ok.stylize({{2.0, 0.0, 0.5}, -1.0, 0.0}), Error);
+  EXPECT_THROW(ok.stylize({{2.0, 0.0, 0.5}, 0.0, 11.0}), Error);
+  EXPECT_THROW(ok.stylize({{9.0, 0.0, 0.5}, 0.0, 0.0}), Error);
+}
