@@ -18,8 +18,11 @@ add_library(filter_sd_stylization MODULE
   filter_sd_stylization.h
   mesh_conversion.cpp
   mesh_conversion.h)
+# No RPATH: the plugin is loaded into a process (pymeshlab, MeshLab) that already holds
+# libmeshlab-common.so and its Qt.
 set_target_properties(filter_sd_stylization PROPERTIES
   AUTOMOC ON
+  SKIP_BUILD_RPATH ON
   LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/plugins")
 # The plugin loader compares the first characters of the version and the scalar size.
 target_compile_definitions(filter_sd_stylization PRIVATE

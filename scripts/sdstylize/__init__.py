@@ -1,0 +1,43 @@
+"""SD Stylize: super-deformed (chibi) stylization of 3D characters with MeshLab.
+
+The algorithm lives in the C++ MeshLab filter plugin ("SD Stylization", pymeshlab name
+``apply_coord_sd_stylization``); this package only drives pymeshlab.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pymeshlab
+
+__all__ = ["FILTER", "load", "plugin_path"]
+
+FILTER = "apply_coord_sd_stylization"
+_PLUGIN_NAME = "libfilter_sd_stylization.so"
+_loaded: Path | None = None
+
+
+def plugin_path() -> Path:
+    """The built plugin: $SDSTYLIZE_PLUGIN, else the repository's build/plugin/plugins/."""
+    configured = os.environ.get("SDSTYLIZE_PLUGIN")
+    candidates = [Path(configured)] if configured else []
+    repo = Path(__file__).resolve().parents[2]
+    candidates.append(repo / "build" / "plugin" / "plugins" / _PLUGIN_NAME)
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise FileNotFoundError(
+        f"the SD Stylization plugin is not built (looked for {', '.join(map(str, candidates))}); "
+        "run `make setup`, or set SDSTYLIZE_PLUGIN to the plugin's .so"
+    )
+
+
+def load() -> Path:
+    """Loads the plugin into pymeshlab once per process and returns its path."""
+    global _loaded
+    if _loaded is None:
+        path = plugin_path()
+        pymeshlab.load_plugin(str(path))
+        _loaded = path
+    return _loaded
