@@ -97,16 +97,17 @@ TEST(SkeletonFile, RefusesSkeletonsOfOtherMeshes) {
 
 TEST(TargetSkeleton, MeetsEquationOneExactly) {
   const Skeleton s = test::biped_skeleton();
-  const SkeletonProportions in = skeleton_proportions(s);
+  const double width = 0.3;
+  const SkeletonProportions in = skeleton_proportions(s, width);
   for (double rho_h : {1.5, 2.0, 2.5, 3.7, 5.0})
     for (double rho_bf : {0.0, 0.3, 1.0, 5.0})
       for (double delta : {0.2, 0.55, 1.0}) {
-        const TargetSkeleton t = target_skeleton(s, {rho_h, rho_bf, delta});
+        const TargetSkeleton t = target_skeleton(s, {rho_h, rho_bf, delta}, width);
         const SkeletonProportions& p = t.proportions;
         const double bf = rho_bf == 0.0 ? in.body_to_feet() : rho_bf;
         EXPECT_NEAR(p.head() / rho_h, 1.0, 1e-12);
         EXPECT_NEAR(p.body_to_feet() / bf, 1.0, 1e-12);
-        EXPECT_NEAR(p.body_width() / delta, 1.0, 1e-12);
+        EXPECT_NEAR(p.body_width_ratio() / delta, 1.0, 1e-12);
         EXPECT_NEAR(p.head_length, in.head_length, 1e-15);
         // Bones keep their directions; left and right end equally long.
         const SkeletonTemplate& tl = *s.layout;
@@ -117,7 +118,7 @@ TEST(TargetSkeleton, MeetsEquationOneExactly) {
           if (tl.bones[j].mirror >= 0) {
             EXPECT_NEAR(t.skeleton.length(j), t.skeleton.length(tl.bones[j].mirror), 1e-12);
           }
-          EXPECT_DOUBLE_EQ(t.width_scale[j], j == tl.head_bone ? 1.0 : p.shoulder_sum / in.shoulder_sum);
+          EXPECT_DOUBLE_EQ(t.width_scale[j], j == tl.head_bone ? 1.0 : p.body_width / width);
         }
         EXPECT_EQ(t.skeleton.joints.row(0), s.joints.row(0));  // the root stays
       }
@@ -125,25 +126,25 @@ TEST(TargetSkeleton, MeetsEquationOneExactly) {
 
 TEST(TargetSkeleton, ChildrenFollowTheirParents) {
   const Skeleton s = test::biped_skeleton();
-  const TargetSkeleton t = target_skeleton(s, {2.0, 0.0, 0.5});
+  const TargetSkeleton t = target_skeleton(s, {2.0, 0.0, 0.5}, 0.3);
   const SkeletonTemplate& tl = *s.layout;
   for (int j = 0; j < tl.bone_count(); ++j) {
     const Eigen::Vector3d expected = t.skeleton.a(j) + t.length_scale[j] * (s.b(j) - s.a(j));
     EXPECT_NEAR((t.skeleton.b(j) - expected).norm(), 0.0, 1e-12);
   }
   // Lower rho_H shortens the body (and so the character) around a fixed head.
-  const TargetSkeleton t3 = target_skeleton(s, {3.0, 0.0, 0.5});
+  const TargetSkeleton t3 = target_skeleton(s, {3.0, 0.0, 0.5}, 0.3);
   const int top = tl.joint_index("head_top");
   EXPECT_LT(t.skeleton.joints(top, 1), t3.skeleton.joints(top, 1));
 }
 
 TEST(TargetSkeleton, RefusesOutOfRangeProportions) {
   const Skeleton s = test::biped_skeleton();
-  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {7.0, 0.0, 0.5}); }),
+  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {7.0, 0.0, 0.5}, 0.3); }),
                        "head_proportion = 7 is outside its range [1.5, 5]"));
-  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {2.0, 0.1, 0.5}); }),
+  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {2.0, 0.1, 0.5}, 0.3); }),
                        "body_to_feet_proportion"));
-  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {2.0, 0.0, 1.5}); }),
+  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {2.0, 0.0, 1.5}, 0.3); }),
                        "body_width_proportion"));
-  EXPECT_THROW(target_skeleton(s, {std::nan(""), 0.0, 0.5}), Error);
+  EXPECT_THROW(target_skeleton(s, {std::nan(""), 0.0, 0.5}, 0.3), Error);
 }

@@ -10,12 +10,13 @@ using namespace sds;
 
 namespace {
 
-/// An ellipsoid body around test::biped_skeleton().
+/// A slim ellipsoid body around test::biped_skeleton(), narrower than its head is long (so its
+/// own proportions are within the parameter ranges).
 StylizeSetup ellipsoid_setup(int levels) {
   test::Mesh m = test::icosphere(levels);
-  m.V.col(0) *= 0.3;
+  m.V.col(0) *= 0.11;
   m.V.col(1) = (m.V.col(1) * 0.55).array() + 0.5;
-  m.V.col(2) *= 0.2;
+  m.V.col(2) *= 0.07;
   StylizeSetup s;
   s.V = m.V;
   s.F = m.F;
@@ -23,9 +24,10 @@ StylizeSetup ellipsoid_setup(int levels) {
   return s;
 }
 
-Proportions own_proportions(const Skeleton& s) {
-  const SkeletonProportions p = skeleton_proportions(s);
-  return {p.head(), p.body_to_feet(), p.body_width()};
+/// The proportions that keep the input: the target skeleton is the input skeleton.
+Proportions own_proportions(const Stylizer& st) {
+  const SkeletonProportions p = st.stylize({}).input_proportions;
+  return {p.head(), p.body_to_feet(), p.body_width_ratio()};
 }
 
 double mean_laplacian(const Vertices& V, const Faces& F) {
@@ -39,7 +41,7 @@ TEST(Stylizer, KeepsTheMeshWhenTheProportionsAreTheInputsOwn) {
   StylizeSetup setup = ellipsoid_setup(3);
   setup.weights = {1.0, 0.0, 0.0, 0.0, 1.0};
   const Stylizer stylizer(setup);
-  const StylizeResult r = stylizer.stylize({own_proportions(setup.skeleton), 0.0, 0.0});
+  const StylizeResult r = stylizer.stylize({own_proportions(stylizer), 0.0, 0.0});
   EXPECT_NEAR((r.V - setup.V).cwiseAbs().maxCoeff(), 0.0, 1e-12);
   EXPECT_LT(r.relative_residual, 1e-12);
   EXPECT_EQ(r.inverted_faces, 0);
@@ -51,7 +53,7 @@ TEST(Stylizer, SmoothingWeightSmooths) {
     StylizeSetup setup = ellipsoid_setup(3);
     setup.weights.smooth = ws;
     const Stylizer stylizer(setup);
-    const StylizeResult r = stylizer.stylize({own_proportions(setup.skeleton), 0.0, 0.0});
+    const StylizeResult r = stylizer.stylize({own_proportions(stylizer), 0.0, 0.0});
     const double lap = mean_laplacian(r.V, setup.F);
     EXPECT_LT(lap, previous) << "w_smooth " << ws;
     previous = lap;
@@ -70,7 +72,7 @@ TEST(Stylizer, SmoothingDoesNotDependOnResolution) {
     setup.skeleton = test::biped_skeleton();
     setup.weights = {1.0, 0.0, 0.0, 2000.0, 1.0};
     const Stylizer stylizer(setup);
-    const StylizeResult r = stylizer.stylize({own_proportions(setup.skeleton), 0.0, 0.0});
+    const StylizeResult r = stylizer.stylize({own_proportions(stylizer), 0.0, 0.0});
     shrink.push_back((setup.V - r.V).rowwise().norm().mean());
   }
   EXPECT_GT(shrink[0], 1e-4);

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <numeric>
 #include <vector>
 
@@ -18,11 +19,22 @@ BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& sk
   const int m = skeleton.layout->bone_count();
   const double diagonal = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
   const double min_distance = 1e-6 * diagonal;
-  constexpr double kTie = 1e-9;  // relative distance difference still counted as a tie
+  constexpr double kTie = 1e-9;   // relative distance difference still counted as a tie
+  constexpr double kCone = 0.5;       // cos 60 degrees
+  constexpr double kConeReach = 2.0;  // how much farther a bone in the cone may be
 
   if (m > 32) throw Error("internal: bone heat supports at most 32 bones");
+  const int head = skeleton.layout->head_bone;
   int component_count = 0;
   const Eigen::VectorXi component = vertex_components(n, F, &component_count);
+
+  // Area-weighted vertex normals, used as lines (either winding works).
+  Vertices normal = Vertices::Zero(n, 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = V.row(F(f, 0));
+    const Eigen::Vector3d c = (Eigen::Vector3d(V.row(F(f, 1))) - a).cross(Eigen::Vector3d(V.row(F(f, 2))) - a);
+    for (int k = 0; k < 3; ++k) normal.row(F(f, k)) += c.transpose();
+  }
 
   // Nearest visible bones of each vertex; ties stored per vertex as a bitmask.
   std::vector<double> visible_distance(n, 0.0), any_distance(n, 0.0);
@@ -42,15 +54,48 @@ BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& sk
     for (int r = 0; r < m && order[r].first <= order[0].first * (1 + kTie); ++r)
       any_mask[i] |= 1u << order[r].second;
     if (component[i] < 0) continue;
-    double best = -1.0;
-    for (int r = 0; r < m; ++r) {
-      const auto [d, j] = order[r];
-      if (best >= 0 && d > best * (1 + kTie)) break;
-      if (bvh.segment_hits(v, nearest[j], i)) continue;
-      if (best < 0) best = d;
-      visible_mask[i] |= 1u << j;
+    // A bone qualifies when the segment to it crosses no triangle. Among qualifying bones not
+    // much farther than the nearest, prefer those the segment leaves the surface towards within
+    // 60 degrees of the normal (Pinocchio's cone test): a belly vertex beside a thigh sees the
+    // thigh sideways and belongs to the spine. Not much farther: near a joint that sits at the
+    // surface (the crown's head_top) every vertex sees its bone sideways, and the next bone
+    // (the neck) would take the whole top of the head.
+    const Eigen::Vector3d n_i = normal.row(i);
+    unsigned tested = 0, visible = 0;
+    auto sees = [&](int j) {
+      if (!(tested & (1u << j))) {
+        tested |= 1u << j;
+        if (!bvh.segment_hits(v, nearest[j], i)) visible |= 1u << j;
+      }
+      return (visible & (1u << j)) != 0;
+    };
+    auto search = [&](bool cone, double reach, unsigned& mask) {
+      double best = -1.0;
+      for (int r = 0; r < m; ++r) {
+        const auto [d, j] = order[r];
+        if (d > reach || (best >= 0 && d > best * (1 + kTie))) break;
+        const Eigen::Vector3d to_vertex = v - nearest[j];
+        if (cone && !(std::abs(to_vertex.dot(n_i)) >= kCone * to_vertex.norm() * n_i.norm()))
+          continue;
+        if (!sees(j)) continue;
+        if (best < 0) best = d;
+        mask |= 1u << j;
+      }
+      return best;
+    };
+    unsigned mask = 0, cone_mask = 0;
+    double best = search(false, std::numeric_limits<double>::infinity(), mask);
+    if (best < 0) continue;
+    const double cone_best = search(true, kConeReach * best, cone_mask);
+    if (cone_best >= 0) {
+      best = cone_best;
+      mask = cone_mask;
     }
-    visible_distance[i] = best < 0 ? 0.0 : std::max(best, min_distance);
+    // A vertex whose nearest point is the head joint, shared by the head bone and the neck, is
+    // the back of the skull (a quadruped's ears, behind its head joint): it is the head's.
+    if (mask & (1u << head)) mask = 1u << head;
+    visible_mask[i] = mask;
+    visible_distance[i] = std::max(best, min_distance);
   }
 
   BoneHeat result;
@@ -94,21 +139,19 @@ BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& sk
   solver.factor(A, "bone heat");
   const Eigen::MatrixXd W = solver.solve(source);
 
+  // Soft threshold: max(w - cut, 0), renormalised. A hard cut would make the weights jump by
+  // the cut where they cross it, and the targets with them by cut * (difference of the bones'
+  // targets): a 1% neck weight on a camel's lip, unscaled head against a shrunk neck, folds it.
   std::vector<Eigen::Triplet<double>> t;
   t.reserve(static_cast<size_t>(n) * 4);
   for (int i = 0; i < n; ++i) {
     double sum = 0.0;
+    for (int j = 0; j < m; ++j) sum += std::max(W(i, j) - options.min_weight, 0.0);
+    if (!(sum > 0))
+      throw Error("the bone weights are not finite (the heat solve failed); check the mesh for "
+                  "isolated or duplicated parts");
     for (int j = 0; j < m; ++j)
-      if (W(i, j) >= options.min_weight) sum += W(i, j);
-    if (!(sum > 0)) {
-      // Every weight below the cut (a vertex between many bones): keep its largest.
-      int best = 0;
-      W.row(i).maxCoeff(&best);
-      t.emplace_back(i, best, 1.0);
-      continue;
-    }
-    for (int j = 0; j < m; ++j)
-      if (W(i, j) >= options.min_weight) t.emplace_back(i, j, W(i, j) / sum);
+      if (W(i, j) > options.min_weight) t.emplace_back(i, j, (W(i, j) - options.min_weight) / sum);
   }
   result.weights.resize(n, m);
   result.weights.setFromTriplets(t.begin(), t.end());

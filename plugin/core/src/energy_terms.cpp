@@ -9,11 +9,21 @@ namespace {
 
 bool is_limb(BoneLabel label) { return label == BoneLabel::Hand || label == BoneLabel::Feet; }
 
-/// Target of the part of a vertex bound to bone j, given its (possibly reshaped) offset from the
-/// bone: a''_j + along_j(t) (b_j - a_j) + R_j offset.
-Eigen::Vector3d bone_target(const PosedBones& pose, int j, double t, const Eigen::Vector3d& offset) {
-  return Eigen::Vector3d(pose.skeleton.a(j)) + pose.along(j, t) * pose.axis[j] +
-         pose.width_scale[j] * offset;
+/// Target of the part of a vertex bound to bone j, given its (possibly reshaped) offset
+/// from the bone: a''_j + along_j(t) (b_j - a_j) + R_j (v - proj_j(v)) (Eq. 3).
+///
+/// Past an end of the bone (t clamped to 0 or 1) the offset has a part along the bone. The
+/// paper scales it by R_j like the part across; but that region is the next bone's start, which
+/// maps it with its length scale k: where k != R (the usual SD case) the two bones disagree and
+/// the surface creases at every joint. So the part along the bone follows along_j, extended
+/// past the ends (the same k within a label group), and only free ends (hand and toe tips)
+/// scale the whole offset by R_j as the paper does.
+Eigen::Vector3d bone_target(const PosedBones& pose, const Rig& rig, int j, double t,
+                            const Eigen::Vector3d& offset) {
+  const Eigen::Vector3d& axis = pose.axis[j];
+  const double past = (t >= 1.0 && rig.free_end[j]) ? 0.0 : offset.dot(axis) / axis.squaredNorm();
+  return Eigen::Vector3d(pose.skeleton.a(j)) + pose.along(j, t + past) * axis +
+         pose.width_scale[j] * (offset - past * axis);
 }
 
 /// Sum over the bones of vertex i of w_j * target_j, where `reshape(j, t, offset)` gives the
@@ -25,7 +35,7 @@ Eigen::Vector3d blend(const Rig& rig, const PosedBones& pose, int i, Reshape&& r
     const int j = static_cast<int>(it.col());
     const Eigen::Index k = &it.valueRef() - rig.weights.valuePtr();
     const double t = rig.bone_t[k];
-    sum += it.value() * bone_target(pose, j, t, reshape(j, t, rig.bone_offset[k]));
+    sum += it.value() * bone_target(pose, rig, j, t, reshape(j, t, rig.bone_offset[k]));
   }
   return sum;
 }
@@ -116,7 +126,7 @@ Vertices head_sphere_targets(const Vertices& V, const Rig& rig, const PosedBones
       if (j == H && dist > 0)
         sum += it.value() * (center + from_center * (rig.head_radius / dist));
       else
-        sum += it.value() * bone_target(pose, j, rig.bone_t[k], rig.bone_offset[k]);
+        sum += it.value() * bone_target(pose, rig, j, rig.bone_t[k], rig.bone_offset[k]);
     }
     T.row(i) = sum;
   }

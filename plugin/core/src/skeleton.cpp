@@ -73,8 +73,8 @@ SkeletonTemplate build_biped() {
 SkeletonTemplate build_quadruped() {
   using L = BoneLabel;
   const std::vector<BoneRow> rows = {
-      {"spine_lower", "pelvis", "spine", L::Body, true},
-      {"spine_upper", "spine", "chest", L::Body, true},
+      {"spine_lower", "pelvis", "spine", L::Body, false},
+      {"spine_upper", "spine", "chest", L::Body, false},
       {"neck", "chest", "head", L::Body, true},
       {"head", "head", "snout", L::Head, true},
       {"tail", "pelvis", "tail_tip", L::Tail, false},

@@ -4,6 +4,8 @@
 #include "sdstylize/bvh.h"
 #include "sdstylize/laplacian.h"
 
+#include <Eigen/SparseCholesky>
+
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -116,21 +118,22 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   for (char m : setup_.marked) marked_count_ += m ? 1 : 0;
   axes_ = body_axes(setup_.skeleton);
   measured_input_ = measure_proportions(V, rig_, axes_);
+  body_width_ = std::max(measured_input_.body_width, shoulder_width(setup_.skeleton));
   times_.weights = clock.lap();
 
   // A = w_p I + w_fH D_H + w_fL D_L + w_a D_a + w_s L^T W L (normal equations of Eq. 14).
   const TermWeights& w = setup_.weights;
-  const SparseMatrix L = uniform_laplacian(n, F);
+  L_ = uniform_laplacian(n, F);
   const Eigen::VectorXd h = mean_incident_edge_length(V, F);
-  const double reference_edge = std::sqrt(2.0 * surface_area(V, F) / (std::sqrt(3.0) * kSmoothingVertices));
-  Eigen::VectorXd smooth(n);
+  const double reference_edge =
+      std::sqrt(2.0 * surface_area(V, F) / (std::sqrt(3.0) * kSmoothingVertices));
+  smooth_.resize(n);
   for (int i = 0; i < n; ++i)
-    smooth[i] = h[i] > 0 ? w.smooth * setup_.smoothing_weight[i] * std::pow(reference_edge / h[i], 4) : 0.0;
-  const Eigen::VectorXd data = w.proportion * Eigen::VectorXd::Ones(n) +
-                               w.head_sphere * mask_vector(rig_.head_vertices) +
-                               w.limb_capsule * mask_vector(rig_.limb_vertices) +
-                               w.signature * mask_vector(setup_.marked);
-  A_ = SparseMatrix(L.transpose() * diagonal(smooth) * L) + diagonal(data);
+    smooth_[i] = h[i] > 0 ? w.smooth * setup_.smoothing_weight[i] * std::pow(reference_edge / h[i], 4)
+                          : 0.0;
+  data_ = w.proportion * Eigen::VectorXd::Ones(n) + w.head_sphere * mask_vector(rig_.head_vertices) +
+          w.limb_capsule * mask_vector(rig_.limb_vertices) + w.signature * mask_vector(setup_.marked);
+  A_ = normal_matrix(smooth_);
   times_.assembly = clock.lap();
 
   solver_.factor(A_, "energy (Eq. 14)");
@@ -141,8 +144,8 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   Stopwatch clock;
   check_emphasis(p.stretch, p.enlarge);
   StylizeResult r;
-  r.target = target_skeleton(setup_.skeleton, p.proportions);
-  r.input_proportions = skeleton_proportions(setup_.skeleton);
+  r.target = target_skeleton(setup_.skeleton, p.proportions, body_width_);
+  r.input_proportions = skeleton_proportions(setup_.skeleton, body_width_);
   const PosedBones pose = pose_bones(rig_, r.target, marks_, p.stretch);
   r.posed = pose.skeleton;
   if (marked_count_ == 0 && (p.stretch > 0 || p.enlarge > 0))
@@ -160,8 +163,9 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
     if (rig_.limb_vertices[i]) b.row(i) += w.limb_capsule * limb.row(i);
     if (setup_.marked[i]) b.row(i) += w.signature * signature.row(i);
   }
-  const Eigen::MatrixXd X = solver_.solve(b);
+  Eigen::MatrixXd X = solver_.solve(b);
   r.relative_residual = (A_ * X - b).norm() / std::max(b.norm(), 1e-300);
+  r.repaired_faces = repair_folds(X, b);
   r.V = X;
   r.times = times_;
   r.times.solve = clock.lap();
@@ -170,6 +174,78 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   r.measured_output = measure_proportions(r.V, rig_, axes_);
   r.inverted_faces = count_inverted_faces(setup_.V, r.V, setup_.F);
   return r;
+}
+
+SparseMatrix Stylizer::normal_matrix(const Eigen::VectorXd& smooth) const {
+  return SparseMatrix(L_.transpose() * diagonal(smooth) * L_) + diagonal(data_);
+}
+
+int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
+  constexpr int kRounds = 6;     // smoothing cut to 4^-6 of its weight at most
+  constexpr int kRingsAround = 2;
+  const Faces& F = setup_.F;
+  const int n = static_cast<int>(X.rows());
+  auto inverted = [&] {
+    std::vector<int> faces;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      auto normal = [&](const auto& P) {
+        const Eigen::Vector3d a = P.row(F(f, 0));
+        return Eigen::Vector3d((Eigen::Vector3d(P.row(F(f, 1))) - a)
+                                   .cross(Eigen::Vector3d(P.row(F(f, 2))) - a));
+      };
+      if (normal(setup_.V).dot(normal(X)) < 0) faces.push_back(static_cast<int>(f));
+    }
+    return faces;
+  };
+  std::vector<int> faces = inverted();
+  const int initially = static_cast<int>(faces.size());
+  Eigen::VectorXd smooth = smooth_;
+  std::vector<char> region(n, 0);
+  for (int round = 0; round < kRounds && !faces.empty(); ++round) {
+    // Grow a region around the folds and cut its smoothing.
+    std::vector<char> grown(n, 0);
+    for (int f : faces)
+      for (int c = 0; c < 3; ++c) grown[F(f, c)] = 1;
+    for (int ring = 0; ring < kRingsAround; ++ring) {
+      std::vector<char> next = grown;
+      for (int i = 0; i < n; ++i)
+        if (grown[i])
+          for (SparseMatrix::InnerIterator it(L_, i); it; ++it) next[it.row()] = 1;
+      grown.swap(next);
+    }
+    for (int i = 0; i < n; ++i) {
+      if (grown[i]) smooth[i] *= 0.25;
+      region[i] = region[i] || grown[i];
+    }
+    // Re-solve the region with the rest fixed: A_RR x_R = b_R - A_RF x_F.
+    const SparseMatrix A = normal_matrix(smooth);
+    std::vector<int> local(n, -1), members;
+    for (int i = 0; i < n; ++i)
+      if (region[i]) {
+        local[i] = static_cast<int>(members.size());
+        members.push_back(i);
+      }
+    const int k = static_cast<int>(members.size());
+    std::vector<Eigen::Triplet<double>> t;
+    Eigen::MatrixXd rhs = b(members, Eigen::all);
+    for (int col = 0; col < A.outerSize(); ++col)
+      for (SparseMatrix::InnerIterator it(A, col); it; ++it) {
+        const int row = static_cast<int>(it.row());
+        if (local[row] < 0) continue;
+        if (local[col] >= 0)
+          t.emplace_back(local[row], local[col], it.value());
+        else
+          rhs.row(local[row]) -= it.value() * X.row(col);
+      }
+    SparseMatrix A_RR(k, k);
+    A_RR.setFromTriplets(t.begin(), t.end());
+    Eigen::SimplicialLDLT<SparseMatrix> local_solver(A_RR);
+    if (local_solver.info() != Eigen::Success) break;
+    const Eigen::MatrixXd x = local_solver.solve(rhs);
+    for (int r = 0; r < k; ++r) X.row(members[r]) = x.row(r);
+    faces = inverted();
+  }
+  return initially - static_cast<int>(faces.size());
 }
 
 }  // namespace sds

@@ -30,10 +30,11 @@ void check_proportions(const Proportions& p) {
   check_range("body_width_proportion", p.body_width, 0.2, 1.0);
 }
 
-SkeletonProportions skeleton_proportions(const Skeleton& s) {
+SkeletonProportions skeleton_proportions(const Skeleton& s, double body_width) {
   const SkeletonTemplate& t = *s.layout;
   SkeletonProportions p;
   p.head_length = s.length(t.head_bone);
+  p.body_width = body_width;
   for (int j = 0; j < t.bone_count(); ++j) {
     const BoneSpec& bone = t.bones[j];
     const double length = symmetric_length(s, j);
@@ -41,27 +42,34 @@ SkeletonProportions skeleton_proportions(const Skeleton& s) {
     const double share = bone.mirror < 0 ? 1.0 : 0.5;
     if (bone.height_related && bone.label == BoneLabel::Body) p.body_sum += share * length;
     if (bone.height_related && bone.label == BoneLabel::Feet) p.feet_sum += share * length;
-    if (bone.label == BoneLabel::Shoulder) p.shoulder_sum += length;
   }
   return p;
 }
 
-TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p) {
+double shoulder_width(const Skeleton& s) {
+  double sum = 0;
+  for (int j = 0; j < s.layout->bone_count(); ++j)
+    if (s.layout->bones[j].label == BoneLabel::Shoulder) sum += symmetric_length(s, j);
+  return sum;
+}
+
+TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width) {
   check_proportions(p);
   const SkeletonTemplate& t = *s.layout;
-  const SkeletonProportions in = skeleton_proportions(s);
-  if (!(in.head_length > 0 && in.body_sum > 0 && in.feet_sum > 0 && in.shoulder_sum > 0))
-    throw Error("the skeleton has a zero-length head, body, feet or shoulder group");
+  const SkeletonProportions in = skeleton_proportions(s, body_width);
+  if (!(in.head_length > 0 && in.body_sum > 0 && in.feet_sum > 0))
+    throw Error("the skeleton has a zero-length head, body or feet group");
+  if (!(body_width > 0)) throw Error("the body has no width (no vertex is bound to the torso)");
 
   // Eq. 1 solved for the target sums.
   const double rho_bf = p.body_to_feet == 0.0 ? in.body_to_feet() : p.body_to_feet;
   const double feet_target = (p.head - 1.0) * in.head_length / (1.0 + rho_bf);
   const double body_target = rho_bf * feet_target;
-  const double shoulder_target = p.body_width * in.head_length;
+  const double width_target = p.body_width * in.head_length;
 
   const double body_scale = body_target / in.body_sum;
   const double feet_scale = feet_target / in.feet_sum;
-  const double shoulder_scale = shoulder_target / in.shoulder_sum;
+  const double width_scale = width_target / in.body_width;
 
   TargetSkeleton out;
   out.skeleton.layout = s.layout;
@@ -77,17 +85,17 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p) {
       case BoneLabel::Feet:
       case BoneLabel::Hand: group_scale = feet_scale; break;
       case BoneLabel::Shoulder:
-      case BoneLabel::Hip: group_scale = shoulder_scale; break;
+      case BoneLabel::Hip: group_scale = width_scale; break;
     }
     const double target_length = j == t.head_bone ? s.length(j) : group_scale * symmetric_length(s, j);
     out.length_scale[j] = target_length / s.length(j);
-    out.width_scale[j] = j == t.head_bone ? 1.0 : shoulder_scale;
+    out.width_scale[j] = j == t.head_bone ? 1.0 : width_scale;
     const BoneSpec& bone = t.bones[j];
     out.skeleton.joints.row(bone.to) =
         out.skeleton.joints.row(bone.from) +
         out.length_scale[j] * (s.joints.row(bone.to) - s.joints.row(bone.from));
   }
-  out.proportions = skeleton_proportions(out.skeleton);
+  out.proportions = skeleton_proportions(out.skeleton, width_target);
   return out;
 }
 

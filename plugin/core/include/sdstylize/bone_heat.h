@@ -9,11 +9,13 @@
 namespace sds {
 
 struct BoneHeatOptions {
-  /// c in H_ii = c / d(v_i)^2. With barycentric vertex areas, 3 is Pinocchio's c = 1 (it
-  /// weighs H by the whole one-ring area): weights blend over about a limb radius.
-  double heat = 3.0;
-  /// Weights below this are dropped and the rest renormalised: far bones then cannot drag a
-  /// vertex (small head weights on a shrunk shoulder fold the surface).
+  /// c in H_ii = c / d(v_i)^2, with barycentric vertex areas as M. Pinocchio's c = 1 weighs H by
+  /// the whole one-ring area (our c = 3); the wider blend of c = 1 measured fewer folds: none on
+  /// the sample characters at rho_H >= 2, against 13 on the Armadillo and 12 on a long-necked
+  /// quadruped with c = 3.
+  double heat = 1.0;
+  /// Every weight is lowered by this (and clamped at 0), then renormalised: far bones cannot
+  /// drag a vertex, and no weight jumps where it reaches 0.
   double min_weight = 0.01;
 };
 

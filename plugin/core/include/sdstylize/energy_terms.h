@@ -37,7 +37,8 @@ struct PosedBones {
   Eigen::VectorXd t_begin, t_end;      // marked interval per bone (empty interval: none)
   double stretch = 0.0;                // S
 
-  /// Eq. 3-4 and 11: target offset of parameter t along bone j, as a multiple of b_j - a_j.
+  /// Eq. 3-4 and 11: target offset of parameter t along bone j, as a multiple of b_j - a_j
+  /// (linear past the ends, for the part of a vertex beyond them).
   double along(int bone, double t) const;
 };
 

@@ -60,7 +60,8 @@ struct StylizeResult {
   Skeleton posed;                        // S' with the signature stretch
   SkeletonProportions input_proportions;  // Eq. 1 sums of the input skeleton
   MeshProportions measured_input, measured_output;
-  int inverted_faces = 0;
+  int inverted_faces = 0;        // folds left in the output (faces turned by over 90 degrees)
+  int repaired_faces = 0;        // folds of the solve that the local repair removed
   double relative_residual = 0;  // |A x - b| / |b| of the solve
   PhaseTimes times;              // weights/assembly/factor of the setup, solve of this call
   std::vector<std::string> warnings;
@@ -84,12 +85,24 @@ class Stylizer {
   const PhaseTimes& setup_times() const { return times_; }
 
  private:
+  /// The normal matrix of Eq. 14 with the given per-vertex smoothing weights.
+  SparseMatrix normal_matrix(const Eigen::VectorXd& smooth) const;
+  /// Where the solve leaves folds (smoothing collapses slits thinner than its length, such as a
+  /// camel's closed mouth), cuts the smoothing around them by 4x and solves that region again
+  /// with the rest fixed, until it is fold-free or the smoothing is nearly gone there. The
+  /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
+  int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
+
   StylizeSetup setup_;
   MeshDiagnosis diagnosis_;
   Rig rig_;
   MarkedBones marks_;
   BodyAxes axes_;
   MeshProportions measured_input_;
+  double body_width_ = 0;  // Eq. 1's body width: the torso's on the mesh, at least the shoulders'
+  SparseMatrix L_;          // uniform Laplacian of Eq. 10
+  Eigen::VectorXd smooth_;  // per-vertex weight of Eq. 10 (w_s w_i (l / h_i)^4)
+  Eigen::VectorXd data_;    // per-vertex weight of the position terms
   SparseMatrix A_;
   SparseCholesky solver_;
   int marked_count_ = 0;

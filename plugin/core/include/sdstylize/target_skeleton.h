@@ -18,32 +18,44 @@ struct Proportions {
 /// Throws Error naming the parameter (by its filter keyword) and its range.
 void check_proportions(const Proportions& p);
 
-/// The sums of Eq. 1 measured on a skeleton. Left/right pairs use their mean length (Sec. 3.1
-/// symmetrization) and a height-related pair counts once, as one leg of the height chain.
+/// The lengths Eq. 1 relates. Left/right pairs use their mean length (Sec. 3.1 symmetrization)
+/// and a height-related pair counts once, as one leg of the height chain.
 struct SkeletonProportions {
-  double head_length = 0;   // L(b_H)
-  double body_sum = 0;      // sum over height-related body bones
-  double feet_sum = 0;      // sum over height-related feet bones
-  double shoulder_sum = 0;  // sum over shoulder bones (both sides: the body width)
+  double head_length = 0;  // L(b_H)
+  double body_sum = 0;     // sum over height-related body bones
+  double feet_sum = 0;     // sum over height-related feet bones
+  double body_width = 0;   // the body width (see target_skeleton)
 
   double head() const { return (head_length + body_sum + feet_sum) / head_length; }
   double body_to_feet() const { return body_sum / feet_sum; }
-  double body_width() const { return shoulder_sum / head_length; }
+  double body_width_ratio() const { return body_width / head_length; }
 };
 
-SkeletonProportions skeleton_proportions(const Skeleton& s);
+/// Eq. 1's lengths of skeleton s, for a character whose body is `body_width` wide.
+SkeletonProportions skeleton_proportions(const Skeleton& s, double body_width);
 
 struct TargetSkeleton {
   Skeleton skeleton;             // joints J' (root in place, bones keep their directions)
   Eigen::VectorXd length_scale;  // k_j = L(b'_j) / L(b_j)
-  Eigen::VectorXd width_scale;   // R_j: shoulder scale for every bone but the head (1)
+  Eigen::VectorXd width_scale;   // R_j: body width scale for every bone but the head (1)
   SkeletonProportions proportions;
 };
 
 /// Solves Eq. 1 for the target bone lengths. The head bone keeps its length; each label group
 /// is scaled uniformly to its target sum: body (and tail) to sum_B, feet and hand to sum_F
-/// (stubby limbs), shoulder and hip to sum_S; left and right get their mean length. Joints
-/// are rebuilt from the root outward, so children translate with their parents.
-TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p);
+/// (stubby limbs); left and right get their mean length. Joints are rebuilt from the root
+/// outward, so children translate with their parents.
+///
+/// Eq. 1's third line relates the body width to the head length. The paper takes the width as
+/// the shoulder bones' length, which says little about how wide a body looks: a quadruped's
+/// legs stand under a body twice as wide (the camel: 0.86 head lengths by bones, 2.74 on the
+/// mesh), and a clavicle placed 3% off moves it by a third. `body_width` is the torso's width
+/// measured on the mesh (measure_proportions); R = delta_WB L_H / body_width scales every bone
+/// but the head across, and the shoulder and hip bones along.
+TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width);
+
+/// The paper's body width: the summed length of the shoulder bones. Also a floor for the
+/// measured width, for meshes whose torso binds few vertices.
+double shoulder_width(const Skeleton& s);
 
 }  // namespace sds
