@@ -91,6 +91,14 @@ Eigen::VectorXd mean_incident_edge_length(const Vertices& V, const Faces& F) {
   return h;
 }
 
+double mean_edge_length(const Vertices& V, const Faces& F) {
+  const SparseMatrix A = adjacency(static_cast<int>(V.rows()), F);
+  double sum = 0;
+  for (int i = 0; i < A.outerSize(); ++i)
+    for (SparseMatrix::InnerIterator it(A, i); it; ++it) sum += (V.row(i) - V.row(it.row())).norm();
+  return A.nonZeros() > 0 ? sum / static_cast<double>(A.nonZeros()) : 0.0;
+}
+
 double surface_area(const Vertices& V, const Faces& F) {
   return barycentric_areas(V, F).sum();
 }

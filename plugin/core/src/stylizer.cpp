@@ -124,13 +124,10 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   // A = w_p I + w_fH D_H + w_fL D_L + w_a D_a + w_s L^T W L (normal equations of Eq. 14).
   const TermWeights& w = setup_.weights;
   L_ = uniform_laplacian(n, F);
-  const Eigen::VectorXd h = mean_incident_edge_length(V, F);
   const double reference_edge =
       std::sqrt(2.0 * surface_area(V, F) / (std::sqrt(3.0) * kSmoothingVertices));
-  smooth_.resize(n);
-  for (int i = 0; i < n; ++i)
-    smooth_[i] = h[i] > 0 ? w.smooth * setup_.smoothing_weight[i] * std::pow(reference_edge / h[i], 4)
-                          : 0.0;
+  const double scale = std::pow(reference_edge / mean_edge_length(V, F), 4);
+  smooth_ = w.smooth * scale * setup_.smoothing_weight;
   data_ = w.proportion * Eigen::VectorXd::Ones(n) + w.head_sphere * mask_vector(rig_.head_vertices) +
           w.limb_capsule * mask_vector(rig_.limb_vertices) + w.signature * mask_vector(setup_.marked);
   A_ = normal_matrix(smooth_);
@@ -181,8 +178,7 @@ SparseMatrix Stylizer::normal_matrix(const Eigen::VectorXd& smooth) const {
 }
 
 int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
-  constexpr int kRounds = 6;     // smoothing cut to 4^-6 of its weight at most
-  constexpr int kRingsAround = 2;
+  constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most
   const Faces& F = setup_.F;
   const int n = static_cast<int>(X.rows());
   auto inverted = [&] {
@@ -206,7 +202,8 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
     std::vector<char> grown(n, 0);
     for (int f : faces)
       for (int c = 0; c < 3; ++c) grown[F(f, c)] = 1;
-    for (int ring = 0; ring < kRingsAround; ++ring) {
+    // Each round reaches two rings farther: on a dense mesh the smoothing spans more rings.
+    for (int ring = 0; ring < 2 * (round + 1); ++ring) {
       std::vector<char> next = grown;
       for (int i = 0; i < n; ++i)
         if (grown[i])

@@ -21,6 +21,9 @@ SparseMatrix uniform_laplacian(int vertex_count, const Faces& F);
 /// Mean length of the edges incident to each vertex (0 for unreferenced vertices).
 Eigen::VectorXd mean_incident_edge_length(const Vertices& V, const Faces& F);
 
+/// Mean length of the mesh's edges (each edge counted once).
+double mean_edge_length(const Vertices& V, const Faces& F);
+
 /// Total surface area.
 double surface_area(const Vertices& V, const Faces& F);
 

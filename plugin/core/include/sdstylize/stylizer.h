@@ -24,8 +24,9 @@ struct TermWeights {
 
 /// Eq. 10 with the uniform Laplacian scales as (edge length)^4, so the same w_s smooths a dense
 /// mesh far less than a coarse one. w_s means what it means on the paper's meshes at this many
-/// vertices: each vertex's smoothing weight is scaled by (l / h_i)^4, h_i its mean edge length
-/// and l the edge length of the same surface evenly meshed with kSmoothingVertices vertices.
+/// vertices: the smoothing weight is scaled by (l / h)^4, h the mesh's mean edge length and l the
+/// edge length of the same surface evenly meshed with kSmoothingVertices vertices. One scale
+/// for the whole mesh: where a modeller meshed densely (a face), details are smoothed less.
 constexpr double kSmoothingVertices = 25000.0;
 
 /// Everything the factorization depends on. Changing any of it means a new Stylizer.
@@ -101,7 +102,7 @@ class Stylizer {
   MeshProportions measured_input_;
   double body_width_ = 0;  // Eq. 1's body width: the torso's on the mesh, at least the shoulders'
   SparseMatrix L_;          // uniform Laplacian of Eq. 10
-  Eigen::VectorXd smooth_;  // per-vertex weight of Eq. 10 (w_s w_i (l / h_i)^4)
+  Eigen::VectorXd smooth_;  // per-vertex weight of Eq. 10 (w_s w_i (l / h)^4)
   Eigen::VectorXd data_;    // per-vertex weight of the position terms
   SparseMatrix A_;
   SparseCholesky solver_;
