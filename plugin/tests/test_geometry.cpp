@@ -68,8 +68,8 @@ TEST(Laplacian, AreasAndUniformLaplacian) {
       ++neighbours;
     }
   EXPECT_EQ(neighbours, 5);
-  const Eigen::VectorXd h = mean_incident_edge_length(grid(1).V, grid(1).F);
-  EXPECT_NEAR(h[0], (1 + 1 + std::sqrt(2.0)) / 3, 1e-12);
+  // One unit square split by a diagonal: edges 1, 1, 1, 1 and sqrt(2).
+  EXPECT_NEAR(mean_edge_length(grid(1).V, grid(1).F), (4 + std::sqrt(2.0)) / 5, 1e-12);
 }
 
 TEST(MeshDiagnosis, CountsWhatItFinds) {

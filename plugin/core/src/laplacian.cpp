@@ -78,19 +78,6 @@ SparseMatrix uniform_laplacian(int vertex_count, const Faces& F) {
   return L;
 }
 
-Eigen::VectorXd mean_incident_edge_length(const Vertices& V, const Faces& F) {
-  const int n = static_cast<int>(V.rows());
-  SparseMatrix A = adjacency(n, F);
-  Eigen::VectorXd h = Eigen::VectorXd::Zero(n);
-  for (int i = 0; i < A.outerSize(); ++i) {
-    int count = 0;
-    for (SparseMatrix::InnerIterator it(A, i); it; ++it, ++count)
-      h[i] += (V.row(i) - V.row(it.row())).norm();
-    if (count > 0) h[i] /= count;
-  }
-  return h;
-}
-
 double mean_edge_length(const Vertices& V, const Faces& F) {
   const SparseMatrix A = adjacency(static_cast<int>(V.rows()), F);
   double sum = 0;

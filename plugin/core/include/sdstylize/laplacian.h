@@ -18,9 +18,6 @@ Eigen::VectorXd barycentric_areas(const Vertices& V, const Faces& F);
 /// Rows of vertices without neighbours are zero.
 SparseMatrix uniform_laplacian(int vertex_count, const Faces& F);
 
-/// Mean length of the edges incident to each vertex (0 for unreferenced vertices).
-Eigen::VectorXd mean_incident_edge_length(const Vertices& V, const Faces& F);
-
 /// Mean length of the mesh's edges (each edge counted once).
 double mean_edge_length(const Vertices& V, const Faces& F);
 
