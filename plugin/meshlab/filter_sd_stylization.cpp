@@ -5,6 +5,9 @@
 
 #include <sdstylize/stylizer.h>
 
+#include <QApplication>
+
+#include <memory>
 #include <new>
 
 namespace {
@@ -20,6 +23,18 @@ QString html_paper() {
 
 void progress(vcg::CallBackPos* cb, int percent, const char* what) {
   if (cb) cb(percent, what);
+}
+
+/// A proportion or factor with a range. In the GUI it is a slider; elsewhere (pymeshlab, .mlx
+/// runs) a plain float, because pymeshlab silently clamps a slider's value to its range (a
+/// head_proportion of 7 would become 5) where the filter must refuse it and say why. Values are
+/// read by name, so scripts saved in either form run in both.
+std::unique_ptr<RichParameter> ranged_float(const QString& name, Scalarm value, Scalarm lo,
+                                            Scalarm hi, const QString& label,
+                                            const QString& tooltip) {
+  if (qobject_cast<QApplication*>(QCoreApplication::instance()))
+    return std::make_unique<RichDynamicFloat>(name, value, lo, hi, label, tooltip);
+  return std::make_unique<RichFloat>(name, value, label, tooltip);
 }
 
 }  // namespace
@@ -54,7 +69,7 @@ QString FilterSDStylizationPlugin::filterInfo(ActionIDType filter) const {
          "exaggerate them along and across their bones.<br><br>"
          "The body proportions are the paper's: <i>head proportion</i> = height / head length, "
          "<i>body-to-feet proportion</i> = body length / leg length, <i>body width proportion</i> "
-         "= shoulder width / head length. The filter reports the proportions it reached on the "
+         "= body (torso) width / head length. The filter reports the proportions it reached on the "
          "skeleton and the ones measured on the output mesh, and the number of folded faces."
          "<br><br>Changing only the proportions or the factors reuses the previous binding and "
          "factorization: the re-run (and the preview) takes milliseconds." +
@@ -81,24 +96,25 @@ RichParameterList FilterSDStylizationPlugin::initParameterList(const QAction*, c
   const sds::Proportions p;
   const sds::TermWeights w;
   RichParameterList list;
-  list.addParam(RichDynamicFloat(
+  list.addParam(*ranged_float(
       "head_proportion", p.head, 1.5, 5.0, "Head proportion (height / head)",
       "rho_H: the character's height divided by its head length, in [1.5, 5]. Lower gives a "
       "bigger head: 2 to 3 is classic SD, 1.5 extreme (an adult is about 7)."));
-  list.addParam(RichDynamicFloat(
+  list.addParam(*ranged_float(
       "body_to_feet_proportion", p.body_to_feet, 0.0, 5.0, "Body-to-feet proportion",
       "rho_BF: body (torso and neck) length divided by leg length, in [0.3, 5]. Higher gives a "
       "longer body on shorter legs. 0 keeps the input's own ratio."));
-  list.addParam(RichDynamicFloat(
-      "body_width_proportion", p.body_width, 0.2, 1.0, "Body width proportion (shoulders / head)",
-      "delta_WB: shoulder width divided by head length, in [0.2, 1] (the paper's range is "
-      "[0.3, 1]; its Fig. 8 uses 0.2). Lower gives a narrower, smaller body under the head."));
-  list.addParam(RichDynamicFloat(
+  list.addParam(*ranged_float(
+      "body_width_proportion", p.body_width, 0.2, 1.0, "Body width proportion (body / head)",
+      "delta_WB: the body's width (the torso, measured on the mesh) divided by the head length, "
+      "in [0.2, 1] (the paper's range is [0.3, 1]; its Fig. 8 uses 0.2). Lower gives a "
+      "narrower, smaller body under the head."));
+  list.addParam(*ranged_float(
       "stretch_factor", 0.0, 0.0, 10.0, "Stretch factor (selected part, along its bone)",
       "S: the selected faces' part of each bone becomes (1 + S) times as long as without "
       "emphasis; the rest of the bone keeps its SD length and its children follow. In [0, 10]; "
       "0 = no emphasis. The paper's giraffe neck uses 1."));
-  list.addParam(RichDynamicFloat(
+  list.addParam(*ranged_float(
       "enlarge_factor", 0.0, 0.0, 10.0, "Enlarge factor (selected part, across its bone)",
       "S_E: the selected faces move away from their bone by up to (1 + S_E) times their "
       "distance, most where they are farthest from it (a camel's hump grows). In [0, 10]; 0 = "
@@ -156,11 +172,11 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::applyFilter(
 std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
     const RichParameterList& par, MeshModel& mesh, vcg::CallBackPos* cb) {
   sds::StylizeParameters p;
-  p.proportions.head = par.getDynamicFloat("head_proportion");
-  p.proportions.body_to_feet = par.getDynamicFloat("body_to_feet_proportion");
-  p.proportions.body_width = par.getDynamicFloat("body_width_proportion");
-  p.stretch = par.getDynamicFloat("stretch_factor");
-  p.enlarge = par.getDynamicFloat("enlarge_factor");
+  p.proportions.head = par.getFloat("head_proportion");
+  p.proportions.body_to_feet = par.getFloat("body_to_feet_proportion");
+  p.proportions.body_width = par.getFloat("body_width_proportion");
+  p.stretch = par.getFloat("stretch_factor");
+  p.enlarge = par.getFloat("enlarge_factor");
   sds::check_proportions(p.proportions);
   sds::check_emphasis(p.stretch, p.enlarge);
 
@@ -217,15 +233,18 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
     cached_setup_ = digest.value();
   }
   const sds::Stylizer& stylizer = *cached_stylizer_;
-  for (const std::string& w : stylizer.warnings()) log("SD Stylization: %s", w.c_str());
 
   progress(cb, 80, "SD Stylization: solving");
   const sds::StylizeResult r = stylizer.stylize(p);
-  for (const std::string& w : r.warnings) log("SD Stylization: %s", w.c_str());
+  QStringList warnings;
+  for (const std::string& w : stylizer.warnings()) warnings << QString::fromStdString(w);
+  for (const std::string& w : r.warnings) warnings << QString::fromStdString(w);
+  for (const QString& w : warnings) log("SD Stylization: %s", qUtf8Printable(w));
   sds::meshlab::write_positions(mesh.cm, mm, r.V);
   progress(cb, 100, "SD Stylization: done");
 
   const sds::SkeletonProportions& a = r.target.proportions;
+  const sds::MeshDiagnosis& d = stylizer.diagnosis();
   log("SD Stylization: head proportion %.3f on the skeleton, %.3f measured on the mesh "
       "(input %.3f); %d marked vertices; %d inverted faces; %s in %.3f s",
       a.head(), r.measured_output.head(), r.measured_input.head(), stylizer.marked_vertex_count(),
@@ -252,6 +271,15 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
       {"time_assembly", reuse ? 0.0 : r.times.assembly},
       {"time_factor", reuse ? 0.0 : r.times.factor},
       {"time_solve", r.times.solve},
+      // The problems worked around, as numbers (pymeshlab drops strings from the dict).
+      {"connected_components", d.component_count},
+      {"non_manifold_edges", d.non_manifold_edge_count},
+      {"boundary_edges", d.boundary_edge_count},
+      {"degenerate_faces", d.degenerate_face_count},
+      {"unreferenced_vertices", d.unreferenced_vertex_count},
+      {"hidden_vertices", stylizer.hidden_vertex_count()},
+      {"emphasis_without_selection",
+       stylizer.marked_vertex_count() == 0 && (p.stretch > 0 || p.enlarge > 0)},
   };
 }
 

@@ -111,7 +111,9 @@ BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& sk
   const double mean_area = area.sum() / std::max(1, n);
   Eigen::VectorXd heat = Eigen::VectorXd::Zero(n);
   Eigen::MatrixXd source = Eigen::MatrixXd::Zero(n, m);
+  result.detached.assign(n, 0);
   for (int i = 0; i < n; ++i) {
+    result.detached[i] = component[i] < 0 || !component_sees[component[i]];
     // Loose: no non-degenerate face, so no diffusion reaches it; it must take a bone itself.
     const bool loose = !(C.coeff(i, i) > 0);
     unsigned mask = visible_mask[i];

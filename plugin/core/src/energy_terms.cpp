@@ -54,7 +54,7 @@ MarkedBones marked_bones(const Rig& rig, const std::vector<char>& marked) {
   for (int i = 0; i < rig.weights.outerSize(); ++i) {
     if (!marked[i]) continue;
     for (WeightMatrix::InnerIterator it(rig.weights, i); it; ++it) {
-      if (it.value() < kBoundWeight) continue;
+      if (it.value() < kMarkWeight) continue;
       const int j = static_cast<int>(it.col());
       const Eigen::Index k = &it.valueRef() - rig.weights.valuePtr();
       const double t = rig.bone_t[k], d = rig.bone_offset[k].norm();

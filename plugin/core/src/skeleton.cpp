@@ -3,7 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <set>
@@ -151,7 +151,7 @@ Skeleton parse_skeleton_json(const std::string& text, const std::string& source)
   json doc;
   try {
     doc = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // syntax errors, and numbers beyond double's range
     throw Error("skeleton file " + source + " is not valid JSON: " + e.what());
   }
   if (!doc.is_object()) throw Error("skeleton file " + source + " must hold a JSON object");
@@ -191,10 +191,7 @@ Skeleton parse_skeleton_json(const std::string& text, const std::string& source)
       if (!value[c].is_number())
         throw Error("skeleton file " + source + ": joint \"" + name +
                     "\" must be an array of three numbers");
-      const double x = value[c].get<double>();
-      if (!std::isfinite(x))
-        throw Error("skeleton file " + source + ": joint \"" + name + "\" is not finite");
-      s.joints(j, c) = x;
+      s.joints(j, c) = value[c].get<double>();  // JSON numbers are finite
     }
     seen.insert(name);
   }
@@ -206,8 +203,11 @@ Skeleton parse_skeleton_json(const std::string& text, const std::string& source)
 }
 
 Skeleton read_skeleton_file(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw Error("cannot read the skeleton file \"" + path + "\" (missing, or not a file)");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot read the skeleton file \"" + path + "\" (missing or unreadable)");
+  if (!in) throw Error("cannot read the skeleton file \"" + path + "\" (unreadable)");
   std::stringstream buffer;
   buffer << in.rdbuf();
   if (in.bad()) throw Error("cannot read the skeleton file \"" + path + "\"");

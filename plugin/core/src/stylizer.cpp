@@ -110,10 +110,27 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
 
   const TriangleBVH bvh(V, F);
   BoneHeat heat = bone_heat_weights(V, F, setup_.skeleton, bvh);
+  hidden_count_ = heat.hidden_vertices;
   if (heat.hidden_vertices > 0)
     warnings_.push_back(count_text(heat.hidden_vertices, "vertices") +
                         " see no bone; their weights come from their neighbours");
   rig_ = bind_rig(V, setup_.skeleton, std::move(heat.weights), setup_.head_radius);
+  // Detached parts follow their bones: components that see no bone, and small separate parts
+  // (eyes, teeth: under kSmallPart of the area). No sphere, capsule or smoothing term reshapes
+  // them sensibly: the head sphere would flatten an eyeball onto the skull, smoothing shrink it.
+  const Eigen::VectorXd area = barycentric_areas(V, F);
+  Eigen::VectorXd part_area = Eigen::VectorXd::Zero(std::max(1, diagnosis_.component_count));
+  for (int i = 0; i < n; ++i)
+    if (diagnosis_.vertex_component[i] >= 0) part_area[diagnosis_.vertex_component[i]] += area[i];
+  for (int i = 0; i < n; ++i) {
+    const int c = diagnosis_.vertex_component[i];
+    const bool small = c >= 0 && diagnosis_.component_count > 1 &&
+                       part_area[c] < kSmallPart * part_area.sum();
+    if (heat.detached[i] || small) {
+      rig_.head_vertices[i] = rig_.limb_vertices[i] = 0;
+      setup_.smoothing_weight[i] = 0;
+    }
+  }
   marks_ = marked_bones(rig_, setup_.marked);
   for (char m : setup_.marked) marked_count_ += m ? 1 : 0;
   axes_ = body_axes(setup_.skeleton);
@@ -195,6 +212,10 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   };
   std::vector<int> faces = inverted();
   const int initially = static_cast<int>(faces.size());
+  // A round can trade folds for others elsewhere (when the targets themselves fold, at
+  // extreme proportions): keep the best solution seen.
+  Eigen::MatrixXd best = X;
+  int fewest = initially;
   Eigen::VectorXd smooth = smooth_;
   std::vector<char> region(n, 0);
   for (int round = 0; round < kRounds && !faces.empty(); ++round) {
@@ -241,8 +262,13 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
     const Eigen::MatrixXd x = local_solver.solve(rhs);
     for (int r = 0; r < k; ++r) X.row(members[r]) = x.row(r);
     faces = inverted();
+    if (static_cast<int>(faces.size()) < fewest) {
+      fewest = static_cast<int>(faces.size());
+      best = X;
+    }
   }
-  return initially - static_cast<int>(faces.size());
+  X = best;
+  return initially - fewest;
 }
 
 }  // namespace sds

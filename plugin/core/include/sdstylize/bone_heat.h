@@ -23,6 +23,9 @@ struct BoneHeat {
   WeightMatrix weights;       // n x bones, non-negative, rows sum to 1
   int hidden_vertices = 0;    // vertices that see no bone (their weights diffuse in)
   int fallback_components = 0;  // components that see no bone at all: nearest bone used
+  /// Vertices of those components and unreferenced vertices: parts outside the body (eyes,
+  /// accessories) that should follow their bone rather than be reshaped.
+  std::vector<char> detached;
 };
 
 /// Solves (C + M H) w_j = M H p_j for every bone j with one factorization: C the cotangent

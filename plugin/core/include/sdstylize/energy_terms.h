@@ -11,8 +11,13 @@
 
 namespace sds {
 
+/// Weight from which a marked vertex counts for a bone. The paper counts any weight > 0, but
+/// heat weights are positive far away; a camel's hump sits between two spine bones at about
+/// 0.4 each, so "mostly bound" (0.5) would miss it.
+constexpr double kMarkWeight = 0.25;
+
 /// How the signature marks (vertices of the selected faces) sit on each bone (Fig. 6, 7).
-/// A marked vertex counts for a bone when it is mostly bound to it (weight >= kBoundWeight).
+/// A marked vertex counts for a bone when its weight there is at least kMarkWeight.
 struct MarkedBones {
   std::vector<char> touched;       // some marked vertex counts for bone j
   Eigen::VectorXd t_begin, t_end;  // marked interval [a^_j, b^_j] as bone parameters

@@ -34,9 +34,8 @@ struct Rig {
   Eigen::VectorXi dominant_bone;
 };
 
-/// Weight from which a vertex counts as "mostly bound" to a bone, for fitting radii and for
-/// finding the marked interval of a bone: lower weights inflate radii (the paper's formula
-/// over every weighted vertex makes limbs 16% fatter).
+/// Weight from which a vertex counts as "mostly bound" to a bone, for fitting radii: lower
+/// weights inflate them (the paper's formula over every weighted vertex makes limbs 16% fatter).
 constexpr double kBoundWeight = 0.5;
 
 /// Binds `skeleton` to the mesh with the given weights. head_radius > 0 replaces the fitted

@@ -29,6 +29,9 @@ struct TermWeights {
 /// for the whole mesh: where a modeller meshed densely (a face), details are smoothed less.
 constexpr double kSmoothingVertices = 25000.0;
 
+/// Separate parts smaller than this share of the surface (eyes, teeth) follow their bones only.
+constexpr double kSmallPart = 0.01;
+
 /// Everything the factorization depends on. Changing any of it means a new Stylizer.
 struct StylizeSetup {
   Vertices V;
@@ -81,6 +84,8 @@ class Stylizer {
   const Rig& rig() const { return rig_; }
   const MeshDiagnosis& diagnosis() const { return diagnosis_; }
   int marked_vertex_count() const { return marked_count_; }
+  /// Vertices that see no bone (their weights diffuse in from their neighbours).
+  int hidden_vertex_count() const { return hidden_count_; }
   /// Problems with the input that the stylization works around (holes, several parts, ...).
   const std::vector<std::string>& warnings() const { return warnings_; }
   const PhaseTimes& setup_times() const { return times_; }
@@ -107,6 +112,7 @@ class Stylizer {
   SparseMatrix A_;
   SparseCholesky solver_;
   int marked_count_ = 0;
+  int hidden_count_ = 0;
   std::vector<std::string> warnings_;
   PhaseTimes times_;
 };
