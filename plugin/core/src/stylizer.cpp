@@ -147,7 +147,8 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   smooth_ = w.smooth * scale * setup_.smoothing_weight;
   data_ = w.proportion * Eigen::VectorXd::Ones(n) + w.head_sphere * mask_vector(rig_.head_vertices) +
           w.limb_capsule * mask_vector(rig_.limb_vertices) + w.signature * mask_vector(setup_.marked);
-  A_ = normal_matrix(smooth_);
+  Lt_ = L_.transpose();
+  A_ = SparseMatrix(Lt_ * diagonal(smooth_) * L_) + diagonal(data_);
   times_.assembly = clock.lap();
 
   solver_.factor(A_, "energy (Eq. 14)");
@@ -190,10 +191,6 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   return r;
 }
 
-SparseMatrix Stylizer::normal_matrix(const Eigen::VectorXd& smooth) const {
-  return SparseMatrix(L_.transpose() * diagonal(smooth) * L_) + diagonal(data_);
-}
-
 int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most
   const Faces& F = setup_.F;
@@ -216,47 +213,68 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   // extreme proportions): keep the best solution seen.
   Eigen::MatrixXd best = X;
   int fewest = initially;
-  Eigen::VectorXd smooth = smooth_;
-  std::vector<char> region(n, 0);
+  Eigen::VectorXd cut = Eigen::VectorXd::Zero(n);  // smoothing weight removed per vertex
+  std::vector<int> local(n, -1), members;
   for (int round = 0; round < kRounds && !faces.empty(); ++round) {
-    // Grow a region around the folds and cut its smoothing.
+    // Grow a region around the folds, two rings farther each round (on a dense mesh the
+    // smoothing spans more rings), and cut the smoothing there by 4x.
     std::vector<char> grown(n, 0);
+    std::vector<int> frontier, all;
     for (int f : faces)
-      for (int c = 0; c < 3; ++c) grown[F(f, c)] = 1;
-    // Each round reaches two rings farther: on a dense mesh the smoothing spans more rings.
+      for (int c = 0; c < 3; ++c)
+        if (!grown[F(f, c)]) {
+          grown[F(f, c)] = 1;
+          frontier.push_back(F(f, c));
+        }
+    all = frontier;
     for (int ring = 0; ring < 2 * (round + 1); ++ring) {
-      std::vector<char> next = grown;
-      for (int i = 0; i < n; ++i)
-        if (grown[i])
-          for (SparseMatrix::InnerIterator it(L_, i); it; ++it) next[it.row()] = 1;
-      grown.swap(next);
+      std::vector<int> next;
+      for (int i : frontier)
+        for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
+          if (!grown[it.row()]) {
+            grown[it.row()] = 1;
+            next.push_back(static_cast<int>(it.row()));
+          }
+      all.insert(all.end(), next.begin(), next.end());
+      frontier.swap(next);
     }
-    for (int i = 0; i < n; ++i) {
-      if (grown[i]) smooth[i] *= 0.25;
-      region[i] = region[i] || grown[i];
-    }
-    // Re-solve the region with the rest fixed: A_RR x_R = b_R - A_RF x_F.
-    const SparseMatrix A = normal_matrix(smooth);
-    std::vector<int> local(n, -1), members;
-    for (int i = 0; i < n; ++i)
-      if (region[i]) {
+    for (int i : all) {
+      cut[i] += 0.75 * (smooth_[i] - cut[i]);
+      if (local[i] < 0) {
         local[i] = static_cast<int>(members.size());
         members.push_back(i);
       }
+    }
+    // Rows of the region in A' = A - L^T diag(cut) L, then A'_RR x_R = b_R - A'_RF x_F.
     const int k = static_cast<int>(members.size());
     std::vector<Eigen::Triplet<double>> t;
+    for (int r = 0; r < k; ++r)
+      for (SparseMatrix::InnerIterator it(A_, members[r]); it; ++it)  // A is symmetric
+        t.emplace_back(r, static_cast<int>(it.row()), it.value());
+    for (int q : members) {
+      if (!(cut[q] > 0)) continue;
+      for (SparseMatrix::InnerIterator i(Lt_, q); i; ++i) {  // row q of L
+        const int r = local[i.row()];
+        if (r < 0) continue;
+        for (SparseMatrix::InnerIterator j(Lt_, q); j; ++j)
+          t.emplace_back(r, static_cast<int>(j.row()), -i.value() * cut[q] * j.value());
+      }
+    }
+    SparseMatrix rows(k, n);
+    rows.setFromTriplets(t.begin(), t.end());
+    const SparseMatrix rows_t = rows.transpose();  // column r: row r of A'
+    std::vector<Eigen::Triplet<double>> inner;
     Eigen::MatrixXd rhs = b(members, Eigen::all);
-    for (int col = 0; col < A.outerSize(); ++col)
-      for (SparseMatrix::InnerIterator it(A, col); it; ++it) {
-        const int row = static_cast<int>(it.row());
-        if (local[row] < 0) continue;
-        if (local[col] >= 0)
-          t.emplace_back(local[row], local[col], it.value());
+    for (int r = 0; r < k; ++r)
+      for (SparseMatrix::InnerIterator it(rows_t, r); it; ++it) {
+        const int c = static_cast<int>(it.row());
+        if (local[c] >= 0)
+          inner.emplace_back(r, local[c], it.value());
         else
-          rhs.row(local[row]) -= it.value() * X.row(col);
+          rhs.row(r) -= it.value() * X.row(c);
       }
     SparseMatrix A_RR(k, k);
-    A_RR.setFromTriplets(t.begin(), t.end());
+    A_RR.setFromTriplets(inner.begin(), inner.end());
     Eigen::SimplicialLDLT<SparseMatrix> local_solver(A_RR);
     if (local_solver.info() != Eigen::Success) break;
     const Eigen::MatrixXd x = local_solver.solve(rhs);

@@ -91,8 +91,6 @@ class Stylizer {
   const PhaseTimes& setup_times() const { return times_; }
 
  private:
-  /// The normal matrix of Eq. 14 with the given per-vertex smoothing weights.
-  SparseMatrix normal_matrix(const Eigen::VectorXd& smooth) const;
   /// Where the solve leaves folds (smoothing collapses slits thinner than its length, such as a
   /// camel's closed mouth), cuts the smoothing around them by 4x and solves that region again
   /// with the rest fixed, until it is fold-free or the smoothing is nearly gone there. The
@@ -106,7 +104,7 @@ class Stylizer {
   BodyAxes axes_;
   MeshProportions measured_input_;
   double body_width_ = 0;  // Eq. 1's body width: the torso's on the mesh, at least the shoulders'
-  SparseMatrix L_;          // uniform Laplacian of Eq. 10
+  SparseMatrix L_, Lt_;     // uniform Laplacian of Eq. 10, and its transpose
   Eigen::VectorXd smooth_;  // per-vertex weight of Eq. 10 (w_s w_i (l / h)^4)
   Eigen::VectorXd data_;    // per-vertex weight of the position terms
   SparseMatrix A_;
