@@ -9,7 +9,7 @@ setup:
 demo: setup
 	$(PY) -m sdstylize.demo --out out
 
-test: setup test-core test-python
+test: setup test-core test-python test-gui
 
 test-core:
 	ctest --test-dir build/plugin --output-on-failure
@@ -32,3 +32,16 @@ format:
 
 clean:
 	rm -rf build out
+
+# --- The MeshLab 2025.07 GUI (issue #5) ----------------------------------------------------------
+# The GUI is built from the cached MeshLab sources against pymeshlab's runtime, once: the build is
+# cached in ~/.cache/sdstylize/meshlab-gui (scripts/setup/build_gui.sh). `make gui` starts it with
+# the plugin and a sample character (MESH=file for another); `make test-gui` drives it under Xvfb
+# (pytest -m gui; screenshots, logs and preview timings in build/test-artifacts/gui/).
+.PHONY: gui test-gui
+
+gui: setup
+	@bash scripts/gui/run_gui.sh $(MESH)
+
+test-gui: setup
+	$(PY) -m pytest -q -m gui tests/gui
