@@ -15,10 +15,9 @@ namespace {
 const QStringList kTemplates = {"biped", "quadruped"};
 
 QString html_paper() {
-  return "<br><br>See:<br><i>Shen, Lo, Huang, Chen</i><br>"
-         "<b>\"SD-style conversion of 3D character models\"</b>, National Taiwan University.<br>"
-         "Bone weights: <i>Ilya Baran, Jovan Popovi&#263;</i>, <b>\"Automatic rigging and "
-         "animation of 3D characters\"</b>, ACM SIGGRAPH 2007.";
+  return "<br><br>Shen, Lo, Huang, Chen, <i>SD-style conversion of 3D character models</i> "
+         "(National Taiwan University); bone weights: Baran, Popovi&#263;, <i>Automatic rigging "
+         "and animation of 3D characters</i>, SIGGRAPH 2007.";
 }
 
 void progress(vcg::CallBackPos* cb, int percent, const char* what) {
@@ -60,19 +59,13 @@ QString FilterSDStylizationPlugin::pythonFilterName(ActionIDType filter) const {
 
 QString FilterSDStylizationPlugin::filterInfo(ActionIDType filter) const {
   if (filter != FP_SD_STYLIZATION) return QString();
-  return "Turns a character mesh into its <b>SD (super-deformed, chibi) version</b>: a big round "
-         "head, a short chubby body, stubby limbs and fewer details, keeping the connectivity "
-         "and every vertex and face attribute but the positions.<br><br>"
-         "The character's skeleton comes from a <i>skeleton file</i> (JSON: the template and the "
-         "position of each of its joints). The <b>selected faces</b> mark the character's "
-         "signature features (a long neck, a hump, big ears): the stretch and enlarge factors "
-         "exaggerate them along and across their bones.<br><br>"
-         "The body proportions are the paper's: <i>head proportion</i> = height / head length, "
-         "<i>body-to-feet proportion</i> = body length / leg length, <i>body width proportion</i> "
-         "= body (torso) width / head length. The filter reports the proportions it reached on the "
-         "skeleton and the ones measured on the output mesh, and the number of folded faces."
-         "<br><br>Changing only the proportions or the factors reuses the previous binding and "
-         "factorization: the re-run (and the preview) takes milliseconds." +
+  return "Turns a character mesh into its <b>SD (super-deformed, chibi) version</b>: a big "
+         "round head, a short chubby body and stubby limbs; only vertex positions change. It "
+         "needs the character's <i>skeleton file</i>; the <b>selected faces</b> mark signature "
+         "features that the stretch and enlarge factors exaggerate. Changing only proportions "
+         "or factors re-solves in milliseconds (live preview). The filter reports the "
+         "proportions reached on the skeleton and measured on the mesh, and any folded faces. "
+         "Each parameter's tooltip gives its meaning and range." +
          html_paper();
 }
 
@@ -121,8 +114,8 @@ RichParameterList FilterSDStylizationPlugin::initParameterList(const QAction*, c
       "no emphasis. The paper's camel uses 0.5."));
   list.addParam(RichFloat(
       "head_radius", 0.0, "Head sphere radius",
-      "Radius r of the sphere the head is fitted to (Eq. 6), in mesh units. 0 fits it to the "
-      "head by least squares."));
+      "Radius r of the sphere the head is fitted to (Eq. 6), in mesh units, >= 0. 0 fits it to "
+      "the head by least squares."));
   list.addParam(RichFloat("w_proportion", w.proportion, "Weight: body proportion",
                           "w_p of Eq. 14: follow the target skeleton (Eq. 3-5). Must be > 0."));
   list.addParam(RichFloat("w_head_sphere", w.head_sphere, "Weight: round head",
@@ -203,7 +196,6 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
                       QString::fromStdString(setup.skeleton.layout->name) +
                       " skeleton but template is " + wanted + "; set template to match it");
 
-  progress(cb, 5, "SD Stylization: reading the mesh");
   sds::meshlab::MeshMatrices mm = sds::meshlab::to_matrices(mesh.cm);
   setup.V = mm.V;
   setup.F = mm.F;
@@ -225,6 +217,9 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
   digest.add(setup.skeleton.layout->name.data(), setup.skeleton.layout->name.size());
   digest.add_value(setup.weights);
   digest.add_value(setup.head_radius);
+  // MeshLab's progress callback runs the GUI's event loop, so a preview can start another run
+  // of this filter inside this one: this run owns its Stylizer (a nested run may replace the
+  // cached one), and a re-solve reports no progress at all, so it cannot be re-entered.
   const bool reuse = cached_stylizer_ && cached_setup_ == digest.value();
   if (!reuse) {
     cached_stylizer_.reset();  // free the old factorization before building a new one
@@ -232,16 +227,17 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
     cached_stylizer_ = std::make_shared<const sds::Stylizer>(std::move(setup));
     cached_setup_ = digest.value();
   }
-  const sds::Stylizer& stylizer = *cached_stylizer_;
+  const std::shared_ptr<const sds::Stylizer> owner = cached_stylizer_;
+  const sds::Stylizer& stylizer = *owner;
 
-  progress(cb, 80, "SD Stylization: solving");
+  if (!reuse) progress(cb, 80, "SD Stylization: solving");
   const sds::StylizeResult r = stylizer.stylize(p);
   QStringList warnings;
   for (const std::string& w : stylizer.warnings()) warnings << QString::fromStdString(w);
   for (const std::string& w : r.warnings) warnings << QString::fromStdString(w);
   for (const QString& w : warnings) log("SD Stylization: %s", qUtf8Printable(w));
   sds::meshlab::write_positions(mesh.cm, mm, r.V);
-  progress(cb, 100, "SD Stylization: done");
+  if (!reuse) progress(cb, 100, "SD Stylization: done");
 
   const sds::SkeletonProportions& a = r.target.proportions;
   const sds::MeshDiagnosis& d = stylizer.diagnosis();
