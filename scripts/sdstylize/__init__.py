@@ -41,3 +41,39 @@ def load() -> Path:
         pymeshlab.load_plugin(str(path))
         _loaded = path
     return _loaded
+
+
+# The automation layer's public API (imported last: it uses FILTER and load above).
+from .api import FilterError, Prepared, Result, prepare, stylize  # noqa: E402
+from .marks import (  # noqa: E402
+    BoxMarks,
+    ColorMarks,
+    FaceIndexMarks,
+    MarksError,
+    PickedPointsMarks,
+    SphereMarks,
+)
+from .meshio import MeshIOError  # noqa: E402
+from .params import ParameterError, Parameters  # noqa: E402
+from .report import Measured, Report  # noqa: E402
+from .skeleton import SkeletonError  # noqa: E402
+
+__all__ += [
+    "BoxMarks",
+    "ColorMarks",
+    "FaceIndexMarks",
+    "FilterError",
+    "MarksError",
+    "Measured",
+    "MeshIOError",
+    "ParameterError",
+    "Parameters",
+    "PickedPointsMarks",
+    "Prepared",
+    "Report",
+    "Result",
+    "SkeletonError",
+    "SphereMarks",
+    "prepare",
+    "stylize",
+]

@@ -1,0 +1,468 @@
+"""The `sdstylize` command: one mesh, a batch, or a saved MeshLab filter script.
+
+    sdstylize IN -o OUT [--head-proportion 2 ...]        one mesh (a list of values: a sweep)
+    sdstylize batch DIR -o OUTDIR [--workers N] [...]     every mesh of a folder
+    sdstylize run-mlx SCRIPT IN -o OUT                    a MeshLab .mlx filter script
+
+Exit status: 0 when everything converted, 1 when a mesh (or variant) failed, 2 for a usage
+error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from . import batch, meshio, mlx, sweep
+from .marks import (
+    BoxMarks,
+    ColorMarks,
+    FaceIndexMarks,
+    MarksError,
+    MarkSource,
+    PickedPointsMarks,
+    SphereMarks,
+)
+from .params import RANGES, TEMPLATES, ParameterError, Parameters
+from .proxy import AUTO_VERTICES, DEFAULT_FACES
+from .report import Report, summary_csv
+
+_COMMANDS = ("batch", "run-mlx")
+_PARAMETER_HELP = {
+    "head_proportion": "height / head length, in [1.5, 5] (default 2.5; lower: bigger head)",
+    "body_to_feet_proportion": "body / leg length, in [0.3, 5], or 0 to keep the input's "
+    "(default 0)",
+    "body_width_proportion": "shoulder width / head length, in [0.2, 1] (default 0.55)",
+    "stretch_factor": "lengthen the marked part along its bone, in [0, 10] (default 0)",
+    "enlarge_factor": "push the marked faces away from their bone, in [0, 10] (default 0)",
+    "head_radius": "head sphere radius in mesh units; 0 fits it (default 0)",
+    "w_proportion": "weight of the body proportion term, > 0 (default 1)",
+    "w_head_sphere": "weight of the round-head term, >= 0 (default 0.3)",
+    "w_limb_capsule": "weight of the capsule-limbs term, >= 0 (default 0.2)",
+    "w_smooth": "weight of detail smoothing, >= 0 (default 10)",
+    "w_signature": "weight of the signature emphasis, >= 0 (default 1)",
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `sdstylize` console script; returns the exit status."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    command = args[0] if args and args[0] in _COMMANDS else None
+    try:
+        if command == "batch":
+            return _batch(args[1:])
+        if command == "run-mlx":
+            return _run_mlx(args[1:])
+        return _single(args)
+    except KeyboardInterrupt:
+        print(
+            "sdstylize: interrupted (finished outputs are complete; --resume goes on)",
+            file=sys.stderr,
+        )
+        return 130
+
+
+def _single_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sdstylize",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Turn a character mesh into its SD (super-deformed, chibi) version.",
+        epilog="other commands:\n"
+        "  sdstylize batch DIR -o OUTDIR ...   every mesh of a folder (sdstylize batch -h)\n"
+        "  sdstylize run-mlx SCRIPT IN -o OUT  a saved MeshLab filter script\n\n"
+        "A list of values for a parameter (--head-proportion 1.5,2,2.5,3) is a sweep: every\n"
+        "combination is written as OUT-STEM.NAME-VALUE.EXT, with a contact sheet\n"
+        "OUT-STEM.sweep.png. Besides OUT come OUT-STEM.report.json and the before/after\n"
+        "picture OUT-STEM.png.",
+    )
+    parser.add_argument("input", type=Path, help="the mesh (any format pymeshlab reads)")
+    parser.add_argument(
+        "-o", "--output", type=Path, required=True, help="the output mesh (format by suffix)"
+    )
+    parser.add_argument(
+        "--skeleton",
+        type=Path,
+        help="the skeleton file (default: IN-STEM.skeleton.json beside the mesh)",
+    )
+    _add_common(parser)
+    return parser
+
+
+def _batch_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sdstylize batch",
+        description="Convert every mesh of a folder. Each mesh gets OUTDIR/STEM.EXT, "
+        "STEM.report.json and STEM.png; the batch, summary.csv and contact_sheet.png. A mesh "
+        "that fails is reported and the batch goes on; the exit status is 1 if any failed.",
+    )
+    parser.add_argument("directory", type=Path, help="folder of meshes (not recursive)")
+    parser.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    parser.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: one per core)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip meshes whose reports say they are done with the same input and settings",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask scheduler (tcp://HOST:PORT) instead of local workers; the "
+        "workers must see DIR and OUTDIR at the same paths",
+    )
+    parser.add_argument(
+        "--format",
+        metavar="EXT",
+        help=f"output format for every mesh, one of {', '.join(sorted(meshio.WRITE_SUFFIXES))} "
+        "(default: each input's own)",
+    )
+    parser.add_argument(
+        "--skeleton-dir",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="also look for STEM.skeleton.json here (repeatable)",
+    )
+    _add_common(parser)
+    return parser
+
+
+def _add_common(parser: argparse.ArgumentParser) -> None:
+    params = parser.add_argument_group(
+        "filter parameters (the filter's keywords; a comma-separated list is a sweep)"
+    )
+    for name in RANGES:
+        params.add_argument(
+            f"--{name.replace('_', '-')}",
+            dest=name,
+            metavar="VALUES",
+            help=_PARAMETER_HELP[name],
+        )
+    params.add_argument(
+        "--template",
+        choices=TEMPLATES,
+        help="the skeleton template (default: the skeleton file's)",
+    )
+    params.add_argument(
+        "--use-quality-as-importance",
+        action="store_true",
+        help="per-vertex quality weights the smoothing: 0 keeps a detail, 1 smooths it",
+    )
+    marks = parser.add_argument_group(
+        "signature marks (the faces stretch/enlarge act on; several sources are united)"
+    )
+    marks.add_argument(
+        "--marks-color",
+        metavar="COLOR",
+        help="faces painted this colour (#rrggbb or R,G,B): face colour if the mesh has it, "
+        "else faces whose three vertices have it",
+    )
+    marks.add_argument(
+        "--marks-tolerance",
+        type=int,
+        metavar="N",
+        help="per-channel colour tolerance in 0-255 for --marks-color (default 8)",
+    )
+    marks.add_argument(
+        "--marks-faces", type=Path, metavar="FILE", help="file of 0-based face indices"
+    )
+    marks.add_argument(
+        "--marks-box",
+        metavar="X0,Y0,Z0,X1,Y1,Z1",
+        help="the faces entirely inside this axis-aligned box (write --marks-box=-1,... "
+        "when the first number is negative)",
+    )
+    marks.add_argument(
+        "--marks-sphere",
+        metavar="X,Y,Z,R",
+        help="the faces entirely inside this ball (--marks-sphere=-1,... when X is negative)",
+    )
+    marks.add_argument(
+        "--marks-pp",
+        type=Path,
+        metavar="FILE",
+        help="MeshLab picked points (.pp): the faces within --marks-radius of each point",
+    )
+    marks.add_argument(
+        "--marks-radius",
+        type=float,
+        metavar="R",
+        help="radius for --marks-pp in mesh units (default: 2%% of the bounding-box diagonal)",
+    )
+    size = parser.add_argument_group("big meshes")
+    size.add_argument(
+        "--target-faces",
+        type=_positive_int,
+        metavar="N",
+        help="decimate to about N faces first: the output is the low-poly SD mesh",
+    )
+    size.add_argument(
+        "--proxy",
+        choices=("auto", "on", "off"),
+        default="auto",
+        help=f"stylize a decimated proxy and carry the deformation to every vertex: auto = for "
+        f"meshes of at least {AUTO_VERTICES:,} vertices (default auto)",
+    )
+    size.add_argument(
+        "--proxy-faces",
+        type=_positive_int,
+        default=DEFAULT_FACES,
+        metavar="N",
+        help=f"the proxy's face count (default {DEFAULT_FACES:,})",
+    )
+    parser.add_argument(
+        "--no-pictures", action="store_true", help="skip the before/after pictures and sheets"
+    )
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, not {value}")
+    return value
+
+
+def _settings(
+    args: argparse.Namespace, parser: argparse.ArgumentParser
+) -> tuple[Parameters, dict[str, list[float]], tuple[MarkSource, ...]]:
+    """The base parameters, the sweep grid and the marks; usage errors exit with status 2."""
+    try:
+        base: dict[str, object] = {}
+        grid: dict[str, list[float]] = {}
+        for name in RANGES:
+            text = getattr(args, name)
+            if text is None:
+                continue
+            values = sweep.parse_values(name, text)
+            if len(values) == 1:
+                base[name] = values[0]
+            else:
+                grid[name] = values
+        if args.template is not None:
+            base["template"] = args.template
+        base["use_quality_as_importance"] = args.use_quality_as_importance
+        parameters = Parameters(**base)  # type: ignore[arg-type]
+        for variant in sweep.expand(grid):
+            parameters.with_values(**variant.values)
+        return parameters, grid, _marks(args, parser)
+    except (ParameterError, MarksError) as error:
+        parser.error(str(error))
+
+
+def _marks(args: argparse.Namespace, parser: argparse.ArgumentParser) -> tuple[MarkSource, ...]:
+    if args.marks_tolerance is not None and args.marks_color is None:
+        parser.error("--marks-tolerance applies to --marks-color, which is not given")
+    if args.marks_radius is not None and args.marks_pp is None:
+        parser.error("--marks-radius applies to --marks-pp, which is not given")
+    sources: list[MarkSource] = []
+    if args.marks_color is not None:
+        tolerance = 8 if args.marks_tolerance is None else args.marks_tolerance
+        sources.append(ColorMarks(_color(args.marks_color, parser), tolerance))
+    if args.marks_faces is not None:
+        sources.append(FaceIndexMarks.from_file(args.marks_faces))
+    if args.marks_box is not None:
+        box = _floats(args.marks_box, 6, "--marks-box", parser)
+        sources.append(BoxMarks(tuple(box[:3]), tuple(box[3:])))  # type: ignore[arg-type]
+    if args.marks_sphere is not None:
+        ball = _floats(args.marks_sphere, 4, "--marks-sphere", parser)
+        sources.append(SphereMarks(tuple(ball[:3]), ball[3]))  # type: ignore[arg-type]
+    if args.marks_pp is not None:
+        sources.append(PickedPointsMarks.from_file(args.marks_pp, args.marks_radius))
+    return tuple(sources)
+
+
+def _color(text: str, parser: argparse.ArgumentParser) -> tuple[int, int, int]:
+    value = text.strip()
+    if value.startswith("#") and len(value) == 7:
+        try:
+            return tuple(int(value[i : i + 2], 16) for i in (1, 3, 5))  # type: ignore[return-value]
+        except ValueError:
+            pass
+    parts = value.split(",")
+    if len(parts) == 3 and all(p.strip().isdigit() for p in parts):
+        return tuple(int(p) for p in parts)  # type: ignore[return-value]
+    parser.error(f"--marks-color: {text!r} is not #rrggbb or R,G,B (integers 0-255)")
+
+
+def _floats(text: str, count: int, option: str, parser: argparse.ArgumentParser) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != count:
+        parser.error(f"{option}: expected {count} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _job_for(
+    args: argparse.Namespace,
+    parameters: Parameters,
+    grid: dict[str, list[float]],
+    marks: tuple[MarkSource, ...],
+    source: Path,
+    out_dir: Path,
+    stem: str,
+    suffix: str,
+    skeleton: Path | None,
+    skeleton_dirs: tuple[Path, ...],
+) -> batch.Job:
+    return batch.Job(
+        input=source,
+        out_dir=out_dir,
+        stem=stem,
+        suffix=suffix,
+        parameters=parameters,
+        grid=grid,
+        skeleton=skeleton,
+        skeleton_dirs=skeleton_dirs,
+        marks=marks,
+        target_faces=args.target_faces,
+        proxy=args.proxy,
+        proxy_faces=args.proxy_faces,
+        pictures=not args.no_pictures,
+    )
+
+
+def _check_sizes(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    if args.target_faces is not None and args.proxy == "on":
+        parser.error(
+            "--target-faces and --proxy on exclude each other: --target-faces outputs the "
+            "decimated mesh, the proxy mode the full one"
+        )
+
+
+def _single(argv: Sequence[str]) -> int:
+    parser = _single_parser()
+    args = parser.parse_args(argv)
+    _check_sizes(args, parser)
+    parameters, grid, marks = _settings(args, parser)
+    out: Path = args.output
+    try:
+        meshio.check_writable_suffix(out)
+        job = _job_for(
+            args,
+            parameters,
+            grid,
+            marks,
+            args.input,
+            out.parent,
+            out.stem,
+            out.suffix,
+            args.skeleton,
+            (),
+        )
+        batch.plan([args.input], out.parent, lambda _: job)
+    except meshio.MeshIOError as error:
+        parser.error(str(error))
+    reports = [batch.report_from(d) for d in batch.convert(job)]
+    for report in reports:
+        print(_describe(report))
+    if len(reports) > 1:
+        path = meshio.write_bytes_atomic(
+            out.parent / f"{out.stem}.summary.csv", summary_csv(reports).encode()
+        )
+        print(f"summary: {path}")
+        if job.pictures and job.sheet_path().is_file():
+            print(f"sweep sheet: {job.sheet_path()}")
+    return 1 if any(r.status == "failed" for r in reports) else 0
+
+
+def _batch(argv: Sequence[str]) -> int:
+    parser = _batch_parser()
+    args = parser.parse_args(argv)
+    _check_sizes(args, parser)
+    parameters, grid, marks = _settings(args, parser)
+    suffix: str | None = None
+    if args.format is not None:
+        suffix = "." + args.format.lower().lstrip(".")
+        try:
+            meshio.check_writable_suffix(f"x{suffix}")
+        except meshio.MeshIOError as error:
+            parser.error(str(error))
+    try:
+        inputs = batch.find_inputs(args.directory)
+        if not inputs:
+            parser.error(
+                f"no mesh in {args.directory} (looked for "
+                f"{', '.join(sorted(meshio.READ_SUFFIXES))})"
+            )
+
+        def make(source: Path) -> batch.Job:
+            return _job_for(
+                args,
+                parameters,
+                grid,
+                marks,
+                source,
+                args.output,
+                source.stem,
+                suffix or source.suffix.lower(),
+                None,
+                tuple(args.skeleton_dir),
+            )
+
+        jobs = batch.plan(inputs, args.output, make)
+    except meshio.MeshIOError as error:
+        parser.error(str(error))
+    outcome = batch.run_batch(
+        jobs,
+        args.output,
+        workers=args.workers,
+        resume=args.resume,
+        scheduler=args.scheduler,
+        progress=True,
+    )
+    for report in outcome.failed:
+        print(f"FAILED {report.input}: {report.error}", file=sys.stderr)
+    done = len(outcome.reports) - len(outcome.failed)
+    print(
+        f"{done} converted ({outcome.resumed} meshes resumed), {len(outcome.failed)} failed, "
+        f"in {outcome.seconds:.1f} s; summary: {outcome.summary}"
+        + (f"; contact sheet: {outcome.sheet}" if outcome.sheet else "")
+    )
+    return 1 if outcome.failed else 0
+
+
+def _run_mlx(argv: Sequence[str]) -> int:
+    parser = argparse.ArgumentParser(
+        prog="sdstylize run-mlx",
+        description="Apply a saved MeshLab filter script (.mlx) to a mesh; the SD Stylization "
+        "plugin is loaded first, so scripts may use it.",
+    )
+    parser.add_argument("script", type=Path, help="the .mlx filter script")
+    parser.add_argument("input", type=Path, help="the mesh")
+    parser.add_argument("-o", "--output", type=Path, required=True, help="the output mesh")
+    args = parser.parse_args(argv)
+    try:
+        written, timings = mlx.run_script(args.script, args.input, args.output)
+    except (mlx.ScriptError, meshio.MeshIOError) as error:
+        print(f"sdstylize run-mlx: error: {error}", file=sys.stderr)
+        return 1
+    print(f"wrote {written[-1]} in {sum(timings.values()):.2f} s")
+    return 0
+
+
+def _describe(report: Report) -> str:
+    variant = f" [{report.variant}]" if report.variant else ""
+    if report.status == "failed":
+        return f"FAILED {report.input}{variant}: {report.error}"
+    measured = report.measured["output"]
+    asked = report.parameters["head_proportion"]
+    return (
+        f"wrote {report.output}{variant} ({report.mode}, {report.mesh['output_vertices']:,} "
+        f"vertices): head proportion {measured['head_proportion']:.3g} measured "
+        f"(asked {asked:g}), height {measured['height']:.4g}, "
+        f"{report.quality['inverted_faces']} inverted faces, "
+        f"{report.timings.get('total', 0.0):.2f} s"
+    )

@@ -1,0 +1,257 @@
+"""Reading meshes with pymeshlab and writing them atomically.
+
+pymeshlab picks the format from the file name, and some formats write several files: an OBJ
+writes ``NAME.obj.mtl`` beside it and every format with a texture copies the texture images.
+It may also raise after the mesh file is complete (a texture that cannot be written). So a
+mesh is written into a private temporary folder next to its destination, and only when every
+file is there are they renamed into place, the mesh file last: a reader (or a --resume) that
+sees the mesh file sees a finished one. An interrupted write leaves at most a hidden
+``.sdstylize-tmp-PID-*`` folder, which `remove_stale_temporaries` deletes once its process is
+gone.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import pymeshlab
+
+# The mesh formats pymeshlab 2025.07 reads (its IO plugins; point-cloud-only formats left out:
+# the filter needs faces). Batch mode converts the files with these suffixes.
+READ_SUFFIXES = frozenset(
+    {".ply", ".obj", ".off", ".stl", ".wrl", ".x3d", ".x3dv", ".3ds", ".dae", ".ctm", ".3mf"}
+    | {".gltf", ".glb", ".vmi", ".gts", ".tri", ".ptx"}
+)
+# The ones it writes (".vmi", glTF and the others are read-only).
+WRITE_SUFFIXES = frozenset({".ply", ".obj", ".off", ".stl", ".wrl", ".x3d", ".3ds", ".ctm"})
+_TEMP_PREFIX = ".sdstylize-tmp-"
+
+# pymeshlab's save switch for each optional attribute, and the switches each format takes.
+# Copying a mesh into a MeshSet (which every run does) enables all optional attributes, so
+# without explicit switches a plain input would come out with white colours and zero quality.
+_SAVE_SWITCH = {
+    "vertex_color": "save_vertex_color",
+    "vertex_quality": "save_vertex_quality",
+    "vertex_tex_coord": "save_vertex_coord",
+    "face_color": "save_face_color",
+    "face_quality": "save_face_quality",
+    "wedge_tex_coord": "save_wedge_texcoord",
+}
+_FORMAT_SWITCHES = {
+    ".ply": set(_SAVE_SWITCH.values()),
+    ".obj": {"save_vertex_color", "save_vertex_coord", "save_face_color", "save_wedge_texcoord"},
+    ".off": {"save_vertex_color", "save_vertex_coord", "save_face_color"},
+    ".stl": {"save_face_color"},
+    ".wrl": {"save_vertex_color", "save_wedge_texcoord"},
+    ".x3d": {"save_vertex_color", "save_vertex_coord", "save_face_color", "save_wedge_texcoord"},
+    ".3ds": {"save_face_color", "save_wedge_texcoord"},
+    ".ctm": {"save_vertex_quality", "save_vertex_color"},
+}
+
+
+class MeshIOError(RuntimeError):
+    """A mesh could not be read or written; the message names the file and the reason."""
+
+
+@dataclass
+class PymeshlabState:
+    tainted: bool = False
+    """Whether pymeshlab raised an exception in this process. pymeshlab 2025.7 corrupts the
+    process's heap when one of its calls raises (a later call crashes, or may compute
+    garbage), so batch workers exit once this is set. Everything that can be checked in
+    Python is checked before pymeshlab sees it, to keep this rare."""
+
+
+pymeshlab_state = PymeshlabState()
+
+
+def load_mesh(path: str | os.PathLike[str]) -> pymeshlab.MeshSet:
+    """A MeshSet holding the mesh of `path` as its current mesh (vertices, faces, colours,
+    texture coordinates and textures, as pymeshlab reads them)."""
+    path = Path(path)
+    if not path.is_file():
+        raise MeshIOError(f"{path} does not exist")
+    if path.suffix.lower() not in READ_SUFFIXES:
+        raise MeshIOError(
+            f"{path}: pymeshlab reads no mesh format with suffix {path.suffix!r}; use one of "
+            f"{', '.join(sorted(READ_SUFFIXES))}"
+        )
+    meshes = pymeshlab.MeshSet()
+    try:
+        meshes.load_new_mesh(str(path))
+    except pymeshlab.PyMeshLabException as error:
+        pymeshlab_state.tainted = True
+        raise MeshIOError(f"cannot read {path}: {_one_line(error)}") from None
+    if meshes.current_mesh().face_number() == 0:
+        raise MeshIOError(f"{path} has no faces: the SD filter needs a triangle mesh")
+    return meshes
+
+
+def check_writable_suffix(path: str | os.PathLike[str]) -> None:
+    """Fail before any work when pymeshlab cannot write the format `path` asks for."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in WRITE_SUFFIXES:
+        raise MeshIOError(
+            f"{path}: pymeshlab writes no mesh format with suffix {suffix!r}; use one of "
+            f"{', '.join(sorted(WRITE_SUFFIXES))}"
+        )
+
+
+def attributes_of(mesh: pymeshlab.Mesh) -> dict[str, bool]:
+    """Which optional attributes a freshly read (or built) mesh has: the ones to write back."""
+    return {
+        "vertex_color": mesh.has_vertex_color(),
+        "vertex_quality": mesh.has_vertex_scalar(),
+        "vertex_tex_coord": mesh.has_vertex_tex_coord(),
+        "face_color": mesh.has_face_color(),
+        "face_quality": mesh.has_face_scalar(),
+        "wedge_tex_coord": mesh.has_wedge_tex_coord(),
+    }
+
+
+def save_mesh(
+    meshes: pymeshlab.MeshSet,
+    path: str | os.PathLike[str],
+    attributes: dict[str, bool] | None = None,
+    textures: dict[str, pymeshlab.Image] | None = None,
+) -> list[Path]:
+    """Write the current mesh to `path` atomically; return every file written (mesh last).
+
+    `attributes` (see `attributes_of`) says which optional attributes to write, as far as the
+    format holds them; None writes whatever the mesh has enabled. `textures` (name -> image)
+    are written beside the mesh under the names the mesh refers to; None lets pymeshlab
+    write the mesh's own. (A mesh copied into another MeshSet keeps its texture names but
+    not the images, and pymeshlab then fails to save it: pass the original's textures.)
+    """
+    target = Path(path)
+    check_writable_suffix(target)
+    switches = {}
+    if attributes is not None:
+        accepted = _FORMAT_SWITCHES[target.suffix.lower()]
+        switches = {
+            _SAVE_SWITCH[name]: bool(value)
+            for name, value in attributes.items()
+            if _SAVE_SWITCH[name] in accepted
+        }
+    with staging(target.parent) as folder:
+        staged = folder / target.name
+        try:
+            meshes.save_current_mesh(str(staged), save_textures=textures is None, **switches)
+            for name, image in (textures or {}).items():
+                texture = folder / _relative(name)
+                texture.parent.mkdir(parents=True, exist_ok=True)
+                image.save(str(texture))
+        except (pymeshlab.PyMeshLabException, IndexError) as error:
+            # IndexError: pymeshlab's "map::at" for a texture it has the name but no image of.
+            pymeshlab_state.tainted = True
+            raise MeshIOError(f"cannot write {target}: {_one_line(error)}") from None
+        return publish(folder, target.name)
+
+
+def _relative(name: str) -> Path:
+    """A texture's path below the mesh's folder (its own relative path, else its name)."""
+    path = Path(name)
+    if path.is_absolute() or ".." in path.parts:
+        return Path(path.name)
+    return path
+
+
+@contextmanager
+def staging(directory: Path) -> Iterator[Path]:
+    """A private temporary folder in `directory` (same file system: renames are atomic),
+    removed on exit whatever happens."""
+    directory.mkdir(parents=True, exist_ok=True)
+    folder = Path(tempfile.mkdtemp(prefix=f"{_TEMP_PREFIX}{os.getpid()}-", dir=directory))
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def publish(folder: Path, main: str) -> list[Path]:
+    """Rename every file of `folder` (and its subfolders) into the same place below its
+    parent, `main` last; return the new paths."""
+    if not (folder / main).is_file():
+        raise MeshIOError(f"pymeshlab wrote no {main}")
+    names = sorted(
+        p.relative_to(folder) for p in folder.rglob("*") if p.is_file() and p.name != main
+    )
+    written = []
+    for name in [*names, Path(main)]:
+        destination = folder.parent / name
+        destination.parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).chmod(0o644)
+        os.replace(folder / name, destination)
+        written.append(destination)
+    return written
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> Path:
+    """Write one file atomically (temporary file in the same folder, then rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f"{_TEMP_PREFIX}{os.getpid()}-")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.chmod(temporary, 0o644)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def remove_stale_temporaries(directory: Path) -> list[Path]:
+    """Delete the temporary files and folders left in `directory` by processes that are gone
+    (killed mid-write); those of running processes are left alone."""
+    removed = []
+    if not directory.is_dir():
+        return removed
+    for entry in directory.glob(f"{_TEMP_PREFIX}*"):
+        pid_text = entry.name[len(_TEMP_PREFIX) :].split("-", 1)[0]
+        if pid_text.isdigit() and _alive(int(pid_text)):
+            continue
+        if entry.is_dir():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            entry.unlink(missing_ok=True)
+        removed.append(entry)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def file_digest(path: str | os.PathLike[str]) -> str:
+    """SHA-256 of a file's bytes: --resume redoes a mesh whose input changed."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as stream:
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    """Whether two paths name one file (so that writing one would overwrite the other)."""
+    a, b = Path(a), Path(b)
+    if a.exists() and b.exists():
+        return os.path.samefile(a, b)
+    return a.resolve() == b.resolve()
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split())

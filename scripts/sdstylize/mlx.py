@@ -1,0 +1,65 @@
+"""Run a saved MeshLab filter script (.mlx) on a mesh, the SD filter included.
+
+MeshLab's "Filters > Show current filter script > Save Script" and pymeshlab's
+`save_filter_script` write these scripts. The SD plugin is loaded before the script is read,
+because pymeshlab resolves the script's filter names when it loads it. Paths inside the
+script (the SD filter's skeleton_file) are used as written: a relative one is relative to the
+current directory.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import pymeshlab
+
+from . import load, meshio
+
+
+class ScriptError(RuntimeError):
+    """The script could not be read or one of its filters failed; the message says which."""
+
+
+def run_script(
+    script: str | os.PathLike[str],
+    source: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+) -> tuple[list[Path], dict[str, float]]:
+    """Apply `script` to the mesh `source` and write the result to `out` atomically.
+
+    Returns the files written and the timings. The output keeps the optional attributes the
+    input had (colours, texture coordinates), as far as the format holds them.
+    """
+    script, source, out = Path(script), Path(source), Path(out)
+    meshio.check_writable_suffix(out)
+    if meshio.same_file(source, out):
+        raise meshio.MeshIOError(f"refusing to overwrite the input {out}: choose another path")
+    if not script.is_file():
+        raise ScriptError(f"filter script {script} does not exist")
+    load()
+    start = time.perf_counter()
+    meshes = meshio.load_mesh(source)
+    attributes = meshio.attributes_of(meshes.current_mesh())
+    timings = {"load": time.perf_counter() - start}
+    try:
+        meshes.load_filter_script(str(script))
+    except pymeshlab.PyMeshLabException as error:
+        meshio.pymeshlab_state.tainted = True
+        raise ScriptError(f"cannot read the filter script {script}: {_text(error)}") from None
+    apply_start = time.perf_counter()
+    try:
+        meshes.apply_filter_script()
+    except pymeshlab.PyMeshLabException as error:
+        meshio.pymeshlab_state.tainted = True
+        raise ScriptError(f"{script}: {_text(error)}") from None
+    timings["script"] = time.perf_counter() - apply_start
+    save_start = time.perf_counter()
+    written = meshio.save_mesh(meshes, out, attributes)
+    timings["save"] = time.perf_counter() - save_start
+    return written, timings
+
+
+def _text(error: BaseException) -> str:
+    return " ".join(str(error).split())

@@ -1,0 +1,121 @@
+"""The pictures of a conversion, drawn by sdstylize.render: before/after, sweep and batch sheets.
+
+The camera axes come from the skeleton (`SkeletonFile.view_axes`), so a "front" picture shows
+the character's face whichever way its model was authored. Bipeds are shown from the front
+in sweeps, quadrupeds from the side, the views in which their proportions read best.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pymeshlab
+from numpy.typing import NDArray
+from PIL import Image
+
+from . import decimate, geometry, render
+from .skeleton import SkeletonFile
+
+BEFORE_AFTER_VIEWS: tuple[render.View, ...] = ("front", "side", "three_quarter")
+_CELL = (320, 320)
+_SHEET_CELL = (256, 256)
+# A picture of a few hundred pixels shows no more with more faces than this; bigger meshes
+# are drawn through a clustered copy (software rendering of 2M faces takes 4 s a view).
+_DRAWN_FACES = 200_000
+
+
+def _drawable(
+    mesh: tuple[NDArray[np.float64], NDArray[np.int64]], rgb: NDArray[np.float64] | None
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64] | None]:
+    vertices, faces = mesh
+    if len(faces) <= _DRAWN_FACES:
+        return vertices, faces, rgb
+    cell = math.sqrt(len(faces) / _DRAWN_FACES)
+    drawn_vertices, drawn_faces = decimate.cluster(vertices, faces.astype(np.int64), cell)
+    if rgb is not None:
+        rgb = rgb[geometry.nearest_vertices(vertices, drawn_vertices)]
+    return drawn_vertices, drawn_faces, rgb
+
+
+def before_after(
+    before: tuple[NDArray[np.float64], NDArray[np.int64]],
+    after: tuple[NDArray[np.float64], NDArray[np.int64]],
+    skeleton: SkeletonFile,
+    path: str | os.PathLike[str],
+    colors: tuple[NDArray[np.float64] | None, NDArray[np.float64] | None] = (None, None),
+) -> Path:
+    """Input on top, output below, in front, side and three-quarter views.
+
+    Each row is fitted to its own mesh: an SD character is much shorter than its input (the
+    head keeps its size), and at a shared scale its body would be a few pixels tall. The
+    report has the actual sizes. `colors` are optional per-vertex RGB for each mesh.
+    """
+    up, front = skeleton.view_axes()
+    cells, labels = [], []
+    for name, mesh, rgb in zip(("before", "after"), (before, after), colors, strict=True):
+        vertices, faces, drawn_rgb = _drawable(mesh, rgb)
+        for view in BEFORE_AFTER_VIEWS:
+            cells.append(
+                render.render(
+                    vertices, faces, view, up=up, front=front, size=_CELL, colors=drawn_rgb
+                )
+            )
+            labels.append(f"{name}: {view.replace('_', ' ')}")
+    return render.contact_sheet(cells, labels, path, columns=len(BEFORE_AFTER_VIEWS))
+
+
+def vertex_colors(mesh: pymeshlab.Mesh, attributes: dict[str, bool]) -> NDArray[np.float64] | None:
+    """The mesh's per-vertex RGB in [0, 1] if it really has vertex colours (painted marks
+    then show in the pictures), else None for plain clay."""
+    if attributes.get("vertex_color") and mesh.has_vertex_color():
+        return mesh.vertex_color_matrix()[:, :3]
+    return None
+
+
+def sweep_view(skeleton: SkeletonFile) -> render.View:
+    return "side" if skeleton.template == "quadruped" else "front"
+
+
+def sweep_sheet(
+    meshes: Sequence[tuple[NDArray[np.float64], NDArray[np.int64]]],
+    labels: Sequence[str],
+    skeleton: SkeletonFile,
+    path: str | os.PathLike[str],
+    columns: int,
+    reference: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,
+) -> Path:
+    """One picture per variant, all fitted to one frame so that their sizes compare (as in
+    the paper's Fig. 8 and 9); `reference` (the input), if given, comes first, fitted alone."""
+    up, front = skeleton.view_axes()
+    view = sweep_view(skeleton)
+    drawn = [_drawable(mesh, None)[:2] for mesh in meshes]
+    frame = np.vstack([v for v, _ in drawn])
+    cells = [
+        render.render(v, f, view, up=up, front=front, size=_SHEET_CELL, frame=frame)
+        for v, f in drawn
+    ]
+    names = list(labels)
+    if reference is not None:
+        v, f, _ = _drawable(reference, None)
+        cells.insert(0, render.render(v, f, view, up=up, front=front, size=_SHEET_CELL))
+        names.insert(0, "input (own scale)")
+    return render.contact_sheet(cells, names, path, columns=columns)
+
+
+def batch_sheet(
+    pictures: Sequence[str | os.PathLike[str]],
+    labels: Sequence[str],
+    path: str | os.PathLike[str],
+    columns: int = 3,
+) -> Path:
+    """The before/after pictures of a batch, half size, in one sheet."""
+    thumbnails = []
+    for picture in pictures:
+        with Image.open(picture) as image:
+            rgb = image.convert("RGB")
+            thumbnails.append(np.asarray(rgb.reduce(2)))
+    return render.contact_sheet(thumbnails, list(labels), path, columns=columns)

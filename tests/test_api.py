@@ -1,0 +1,316 @@
+"""The Python API: stylize/prepare, parameters, reports, attributes, formats, atomic writes."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pymeshlab
+import pytest
+import sdstylize
+from conftest import arrays, load
+from PIL import Image
+from sdstylize import meshio, render
+from sdstylize.params import Parameters
+
+
+def test_output_keeps_connectivity_and_reports_proportions(hero: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out" / "hero_sd.ply"
+    result = sdstylize.stylize(hero, out, head_proportion=2.0)
+    vertices, faces = arrays(hero)
+    out_vertices, out_faces = arrays(out)
+    assert out_vertices.shape == vertices.shape
+    assert np.array_equal(out_faces, faces)
+    assert not np.allclose(out_vertices, vertices)
+    report = result.report
+    assert report.status == "ok" and report.mode == "direct"
+    assert report.output == str(out) and report.files == [str(out)]
+    assert report.parameters["head_proportion"] == 2.0
+    assert report.achieved["head_proportion"] == pytest.approx(2.0, abs=1e-9)
+    # The character stands along +Y: the height is the output's extent in y, measured here.
+    measured = report.measured["output"]
+    assert measured["height"] == pytest.approx(np.ptp(out_vertices[:, 1]), rel=1e-12)
+    assert measured["head_height"] == pytest.approx(measured["height"] / 2.0, rel=0.1)
+    assert measured["body_width"] == pytest.approx(
+        measured["head_height"] * measured["body_width_proportion"]
+    )
+    assert report.measured["input"]["height"] == pytest.approx(np.ptp(vertices[:, 1]))
+    assert report.timings["filter"] > 0 and report.timings["total"] >= report.timings["filter"]
+
+
+def test_measured_head_proportion_follows_the_parameter(hero: Path) -> None:
+    prepared = sdstylize.prepare(hero)
+    measured = [
+        prepared.run(head_proportion=h).report.measured["output"]["head_proportion"]
+        for h in (1.5, 2.0, 3.0, 4.0)
+    ]
+    assert measured == sorted(measured) and len(set(measured)) == 4
+    assert measured[0] == pytest.approx(1.5, abs=0.3)
+    assert measured[-1] == pytest.approx(4.0, abs=0.5)
+
+
+def test_reruns_reuse_the_factorization_and_do_not_touch_the_input(hero: Path) -> None:
+    prepared = sdstylize.prepare(hero)
+    before = prepared.input_mesh.vertex_matrix().copy()
+    first = prepared.run(head_proportion=2.0)
+    second = prepared.run(head_proportion=3.0)
+    assert second.report.quality["reused_factorization"]
+    assert np.array_equal(prepared.input_mesh.vertex_matrix(), before)
+    assert np.ptp(first.mesh.vertex_matrix()[:, 1]) < np.ptp(second.mesh.vertex_matrix()[:, 1])
+
+
+def test_the_report_records_the_float32_values_the_filter_received(hero: Path) -> None:
+    report = sdstylize.stylize(hero, body_width_proportion=0.3, w_head_sphere=0.3).report
+    assert report.parameters["body_width_proportion"] == 0.3
+    assert report.received["body_width_proportion"] == float(np.float32(0.3))
+    assert report.received["w_head_sphere"] != 0.3
+    document = json.loads(report.to_json())
+    assert document["format"] == "sdstylize-report" and document["version"] == 1
+
+
+@pytest.mark.parametrize(
+    ("changes", "words"),
+    [
+        ({"head_proportion": 7.0}, ["head_proportion", "[1.5, 5]"]),
+        ({"head_proportion": 1.2}, ["head_proportion", "[1.5, 5]"]),
+        ({"body_to_feet_proportion": 0.1}, ["body_to_feet_proportion", "or 0"]),
+        ({"stretch_factor": 11.0}, ["stretch_factor", "[0, 10]"]),
+        ({"w_proportion": 0.0}, ["w_proportion", "(0, inf)"]),
+        ({"w_smooth": -1.0}, ["w_smooth"]),
+        ({"head_radius": float("nan")}, ["head_radius"]),
+        ({"template": "snake"}, ["template", "biped"]),
+        ({"head_proportion": "2"}, ["head_proportion", "number"]),
+    ],
+)
+def test_out_of_range_parameters_fail_before_the_filter(
+    hero: Path, changes: dict[str, object], words: list[str]
+) -> None:
+    # MeshLab would clamp head_proportion=7 to 5 silently; Python refuses it.
+    with pytest.raises(sdstylize.ParameterError) as error:
+        sdstylize.stylize(hero, **changes)
+    for word in words:
+        assert word in str(error.value)
+
+
+def test_parameters_accept_their_boundaries_and_zero_body_to_feet() -> None:
+    p = Parameters(head_proportion=1.5, body_width_proportion=1.0, body_to_feet_proportion=0.0)
+    assert p.with_values(head_proportion=5.0).head_proportion == 5.0
+    assert Parameters(stretch_factor=10.0).stretch_factor == 10.0
+    with pytest.raises(sdstylize.ParameterError, match="unknown parameter"):
+        p.with_values(head_propotion=2.0)
+    kwargs = p.filter_kwargs("/x.json", "quadruped")
+    assert kwargs["template"] == 1 and kwargs["skeleton_file"] == "/x.json"
+
+
+def test_a_missing_skeleton_is_a_clear_error(hero: Path) -> None:
+    hero.with_name("hero.skeleton.json").unlink()
+    with pytest.raises(sdstylize.SkeletonError) as error:
+        sdstylize.stylize(hero)
+    assert "hero.skeleton.json" in str(error.value) and "--skeleton" in str(error.value)
+    with pytest.raises(sdstylize.SkeletonError, match="skeleton=PATH"):
+        sdstylize.stylize(pymeshlab.Mesh(*arrays(hero)))
+
+
+def test_an_explicit_skeleton_and_in_memory_mesh(hero: Path, characters: Path) -> None:
+    mesh = pymeshlab.Mesh(*arrays(hero))
+    result = sdstylize.stylize(mesh, skeleton=characters / "hero.skeleton.json")
+    assert result.report.input is None
+    assert result.mesh.vertex_number() == mesh.vertex_number()
+
+
+def test_a_template_that_contradicts_the_skeleton_is_refused(hero: Path) -> None:
+    with pytest.raises(sdstylize.ParameterError, match="set template to biped"):
+        sdstylize.stylize(hero, template="quadruped")
+
+
+def test_a_skeleton_of_another_mesh_is_refused_before_pymeshlab(hero: Path, tmp_path: Path) -> None:
+    # The filter would refuse it too, but a refusal inside pymeshlab 2025.7 corrupts the
+    # process's heap: Python refuses first, with the filter's words.
+    skeleton = json.loads(hero.with_name("hero.skeleton.json").read_text())
+    skeleton["joints"] = {k: [10 * c for c in v] for k, v in skeleton["joints"].items()}
+    wrong = tmp_path / "wrong.skeleton.json"
+    wrong.write_text(json.dumps(skeleton))
+    before = hero.read_bytes()
+    with pytest.raises(sdstylize.SkeletonError, match="lies far outside the mesh"):
+        sdstylize.stylize(hero, tmp_path / "never.ply", skeleton=wrong)
+    assert hero.read_bytes() == before
+    assert not (tmp_path / "never.ply").exists()
+    assert not meshio.pymeshlab_state.tainted
+
+
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        (lambda d: d["joints"].pop("l_knee"), 'joint "l_knee" of the biped template is missing'),
+        (lambda d: d["joints"].update(tail=[0, 0, 0]), 'unknown joint "tail"'),
+        (lambda d: d.update(extra=1), 'unknown key "extra"'),
+        (lambda d: d.update(version=2), '"version" must be 1'),
+        (lambda d: d["joints"].update(neck=[0, 1]), "three numbers"),
+        (lambda d: d["joints"].update(spine=d["joints"]["pelvis"]), "zero length"),
+    ],
+)
+def test_bad_skeleton_files_are_explained(
+    hero: Path, tmp_path: Path, edit: object, words: str
+) -> None:
+    document = json.loads(hero.with_name("hero.skeleton.json").read_text())
+    edit(document)  # type: ignore[operator]
+    path = tmp_path / "bad.skeleton.json"
+    path.write_text(json.dumps(document))
+    with pytest.raises(sdstylize.SkeletonError, match=words):
+        sdstylize.stylize(hero, skeleton=path)
+
+
+def test_quality_as_importance_needs_quality(hero: Path) -> None:
+    with pytest.raises(sdstylize.ParameterError, match="needs per-vertex quality"):
+        sdstylize.stylize(hero, use_quality_as_importance=True)
+
+
+def test_a_filter_refusal_becomes_a_filter_error_and_taints_the_process(
+    hero: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    apply_filter = pymeshlab.MeshSet.apply_filter
+
+    def refuse(self: pymeshlab.MeshSet, name: str, **kwargs: object) -> object:
+        if name != sdstylize.FILTER:
+            return apply_filter(self, name, **kwargs)
+        raise pymeshlab.PyMeshLabException(
+            f"Failed to apply filter: {name}\nDetails: SD Stylization: no good"
+        )
+
+    monkeypatch.setattr(pymeshlab.MeshSet, "apply_filter", refuse)
+    monkeypatch.setattr(meshio.pymeshlab_state, "tainted", False)
+    with pytest.raises(sdstylize.FilterError) as error:
+        sdstylize.stylize(hero)
+    assert str(error.value) == "SD Stylization: no good"
+    assert meshio.pymeshlab_state.tainted
+
+
+def test_the_input_is_never_overwritten(hero: Path) -> None:
+    before = hero.read_bytes()
+    with pytest.raises(sdstylize.MeshIOError, match="overwrite the input"):
+        sdstylize.stylize(hero, hero)
+    assert hero.read_bytes() == before
+
+
+def _painted_textured(hero: Path, folder: Path) -> Path:
+    """hero as an OBJ with vertex colours, wedge texture coordinates and a texture image."""
+    vertices, faces = arrays(hero)
+    rgb = (vertices - vertices.min(axis=0)) / np.ptp(vertices, axis=0)
+    colors = np.column_stack([rgb, np.ones(len(vertices))])
+    uv = vertices[faces.ravel()][:, [0, 1]] * 0.5 + 0.25
+    Image.new("RGB", (32, 32), (200, 40, 40)).save(folder / "skin.png")
+    meshes = pymeshlab.MeshSet()
+    meshes.add_mesh(pymeshlab.Mesh(vertices, faces, v_color_matrix=colors, w_tex_coords_matrix=uv))
+    meshes.set_texture_per_mesh(textname=str(folder / "skin.png"))
+    meshes.save_current_mesh(str(folder / "painted.ply"))
+    shutil.copy(hero.with_name("hero.skeleton.json"), folder / "painted.skeleton.json")
+    return folder / "painted.ply"
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".obj"])
+def test_colours_texture_coordinates_and_textures_are_kept(
+    hero: Path, tmp_path: Path, suffix: str
+) -> None:
+    source = _painted_textured(hero, tmp_path)
+    out = tmp_path / "out" / f"painted_sd{suffix}"
+    sdstylize.stylize(source, out, head_proportion=2.0)
+    before, after = load(source), load(out)
+    assert after.vertex_number() == before.vertex_number()
+    assert after.face_number() == before.face_number()
+    assert np.abs(after.vertex_color_matrix() - before.vertex_color_matrix()).max() < 1.5 / 255
+    assert np.allclose(after.wedge_tex_coord_matrix(), before.wedge_tex_coord_matrix(), atol=1e-6)
+    assert (tmp_path / "out" / "skin.png").is_file()
+
+
+def test_a_plain_input_gains_no_attributes(hero: Path, tmp_path: Path) -> None:
+    out = tmp_path / "plain.ply"
+    sdstylize.stylize(hero, out)
+    header = out.read_bytes().split(b"end_header")[0].decode()
+    assert "red" not in header and "quality" not in header
+    assert header.count("property") == header_of(hero).count("property")
+
+
+def header_of(path: Path) -> str:
+    return path.read_bytes().split(b"end_header")[0].decode()
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".obj", ".off", ".stl", ".wrl", ".x3d", ".ctm"])
+def test_every_written_format_round_trips(hero: Path, tmp_path: Path, suffix: str) -> None:
+    result = sdstylize.stylize(hero, tmp_path / f"out{suffix}", head_proportion=2.5)
+    back = load(tmp_path / f"out{suffix}")
+    assert back.face_number() == result.mesh.face_number()
+    # STL has no shared vertices, STL and X3D single precision, CTM lossy compression:
+    # compare the geometry's extent, not the indices.
+    assert np.allclose(
+        np.sort(back.vertex_matrix(), axis=0)[[0, -1]],
+        np.sort(result.mesh.vertex_matrix(), axis=0)[[0, -1]],
+        atol=1e-3 if suffix == ".ctm" else 1e-5,
+    )
+
+
+def test_an_unwritable_format_is_refused_up_front(hero: Path, tmp_path: Path) -> None:
+    with pytest.raises(sdstylize.MeshIOError, match="writes no mesh format"):
+        sdstylize.stylize(hero, tmp_path / "out.glb")
+
+
+class _FailingMeshSet:
+    """Writes half a file, then fails like a texture that cannot be saved."""
+
+    def save_current_mesh(self, path: str, **_: object) -> None:
+        Path(path).write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 9")
+        raise pymeshlab.PyMeshLabException("Image x cannot be saved")
+
+
+def test_an_interrupted_write_leaves_no_output(tmp_path: Path) -> None:
+    target = tmp_path / "out" / "mesh.ply"
+    with pytest.raises(sdstylize.MeshIOError, match="cannot write"):
+        meshio.save_mesh(_FailingMeshSet(), target)  # type: ignore[arg-type]
+    assert not target.exists()
+    assert list(target.parent.iterdir()) == []
+
+
+def test_stale_temporaries_of_dead_processes_are_removed(tmp_path: Path) -> None:
+    stale = tmp_path / ".sdstylize-tmp-999999999-abc"
+    stale.mkdir()
+    (stale / "half.ply").write_bytes(b"ply")
+    with meshio.staging(tmp_path) as live:
+        assert meshio.remove_stale_temporaries(tmp_path) == [stale]
+        assert live.exists() and not stale.exists()
+
+
+def test_target_faces_gives_a_low_poly_output_with_its_colours(hero: Path, tmp_path: Path) -> None:
+    source = _painted_textured(hero, tmp_path)
+    out = tmp_path / "low.ply"
+    report = sdstylize.stylize(source, out, target_faces=1000).report
+    low = load(out)
+    assert report.mode == "decimated"
+    assert abs(low.face_number() - 1000) <= 10
+    assert report.mesh["output_faces"] == low.face_number()
+    # Colours follow the geometry: the source's red channel is its normalized x, so each
+    # decimated vertex (before stylizing) has about the red of where it lies.
+    assert low.has_vertex_color() and low.has_wedge_tex_coord()
+    prepared = sdstylize.prepare(source, target_faces=1000)
+    solved = prepared.solve_mesh
+    original = load(source).vertex_matrix()
+    red = (solved.vertex_matrix()[:, 0] - original[:, 0].min()) / np.ptp(original[:, 0])
+    assert np.abs(solved.vertex_color_matrix()[:, 0] - red).max() < 0.05
+    # SD, if coarse: the head is a third of the height or more (the input's is an eighth).
+    assert report.measured["output"]["head_proportion"] < 3.5
+    assert report.measured["input"]["head_proportion"] > 7.0
+
+
+def test_the_before_after_picture(hero: Path, tmp_path: Path) -> None:
+    picture = tmp_path / "hero.png"
+    result = sdstylize.stylize(hero, picture=picture, head_proportion=2.0)
+    assert result.report.pictures == [str(picture)]
+    image = np.asarray(Image.open(picture).convert("RGB"))
+    # Three views of 320 px, each in a cell with a 6 px pad and a 20 px label: two rows.
+    assert image.shape == (2 * (320 + 26), 3 * (320 + 12), 3)
+    for row in range(2):
+        for column in range(3):
+            cell = image[
+                row * 346 + 20 : (row + 1) * 346 - 6, column * 332 + 6 : (column + 1) * 332 - 6
+            ]
+            assert not render.is_blank(cell)
