@@ -808,7 +808,7 @@ class Parameters:
 
     head_proportion: float = 2.5
     body_to_feet_proportion: float = 0.0
-    body_width_proportion: float = 0.55
+    body_width_proportion: float = 0.8
     stretch_factor: float = 0.0
     enlarge_factor: float = 0.0
     head_radius: float = 0.0

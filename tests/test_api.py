@@ -314,3 +314,15 @@ def test_the_before_after_picture(hero: Path, tmp_path: Path) -> None:
                 row * 346 + 20 : (row + 1) * 346 - 6, column * 332 + 6 : (column + 1) * 332 - 6
             ]
             assert not render.is_blank(cell)
+
+
+def test_parameter_defaults_are_the_filters():
+    """sdstylize.Parameters mirrors the filter's parameters: same names, same defaults."""
+    from sdfilter import mesh_set, procedural
+
+    defaults = mesh_set(procedural("humanoid_A")).filter_parameter_values(sdstylize.FILTER)
+    mirrored = sdstylize.Parameters()
+    for name, value in defaults.items():
+        if name in ("skeleton_file", "template"):
+            continue
+        assert getattr(mirrored, name) == pytest.approx(value, rel=1e-6), name

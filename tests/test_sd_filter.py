@@ -3,7 +3,6 @@ through pymeshlab, on characters with known skeletons."""
 
 from __future__ import annotations
 
-import re
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -314,11 +313,11 @@ def test_filters_mlx_holds_the_filter_at_its_defaults():
 
 def test_filters_mlx_gives_the_same_result_as_apply_filter(tmp_path):
     hero = procedural("humanoid_A")
-    text = (REPO / "filters.mlx").read_text()
+    tree = ET.parse(REPO / "filters.mlx")
+    (skeleton,) = [p for p in tree.iter("Param") if p.get("name") == "skeleton_file"]
+    skeleton.set("value", str(hero.skeleton))
     script = tmp_path / "sd.mlx"
-    script.write_text(
-        re.sub(r'(name="skeleton_file"[^>]*value=")[^"]*"', rf'\g<1>{hero.skeleton}"', text)
-    )
+    tree.write(script)
     ms = mesh_set(hero)
     ms.load_filter_script(str(script))
     ms.apply_filter_script()

@@ -35,7 +35,7 @@ _PARAMETER_HELP = {
     "head_proportion": "height / head length, in [1.5, 5] (default 2.5; lower: bigger head)",
     "body_to_feet_proportion": "body / leg length, in [0.3, 5], or 0 to keep the input's "
     "(default 0)",
-    "body_width_proportion": "shoulder width / head length, in [0.2, 1] (default 0.55)",
+    "body_width_proportion": "body (torso) width / head length, in [0.2, 1] (default 0.8)",
     "stretch_factor": "lengthen the marked part along its bone, in [0, 10] (default 0)",
     "enlarge_factor": "push the marked faces away from their bone, in [0, 10] (default 0)",
     "head_radius": "head sphere radius in mesh units; 0 fits it (default 0)",

@@ -76,8 +76,8 @@ class Parameters:
     """rho_H: height / head length, in [1.5, 5]. Lower gives a bigger head (2-3 is classic SD)."""
     body_to_feet_proportion: float = 0.0
     """rho_BF: body length / leg length, in [0.3, 5]; 0 keeps the input's own ratio."""
-    body_width_proportion: float = 0.55
-    """delta_WB: shoulder width / head length, in [0.2, 1]. Lower gives a narrower body."""
+    body_width_proportion: float = 0.8
+    """delta_WB: body (torso) width / head length, in [0.2, 1]. Lower gives a narrower body."""
     stretch_factor: float = 0.0
     """S: the marked part of each bone becomes (1 + S) times as long, in [0, 10]."""
     enlarge_factor: float = 0.0

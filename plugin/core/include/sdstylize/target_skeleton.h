@@ -8,11 +8,14 @@ namespace sds {
 
 /// The user's SD proportions (Sec. 3). Ranges: head in [1.5, 5]; body_to_feet in [0.3, 5] or 0
 /// to keep the input's own ratio; body_width in [0.2, 1] (the paper says [0.3, 1] but its own
-/// Fig. 8 uses 0.2).
+/// Fig. 8 uses 0.2). Defaults are our pick: 2.5 is classic SD; with the body width measured on
+/// the mesh (target_skeleton), 0.8 makes the body a little narrower than the head, chubby for
+/// its shortened length (0.55, the paper's pairing for 2.5 by shoulder bones, keeps the input's
+/// slimness).
 struct Proportions {
   double head = 2.5;          // rho_H: character height / head length
   double body_to_feet = 0.0;  // rho_BF: body length / feet (leg) length
-  double body_width = 0.55;   // delta_WB: shoulder width / head length
+  double body_width = 0.8;    // delta_WB: body (torso) width / head length
 };
 
 /// Throws Error naming the parameter (by its filter keyword) and its range.
