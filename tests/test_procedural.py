@@ -239,7 +239,7 @@ def test_bone_lists_match_the_specification() -> None:
             for name, ends in bones.items()
         }
 
-    assert procedural.BIPED_BONES == {
+    assert {
         "spine_lower": ("pelvis", "spine"),
         "spine_upper": ("spine", "neck"),
         "neck": ("neck", "head"),
@@ -256,8 +256,8 @@ def test_bone_lists_match_the_specification() -> None:
                 "foot": ("*_ankle", "*_toe"),
             }
         ),
-    }
-    assert procedural.QUADRUPED_BONES == {
+    } == procedural.BIPED_BONES
+    assert {
         "spine_lower": ("pelvis", "spine"),
         "spine_upper": ("spine", "chest"),
         "neck": ("chest", "head"),
@@ -275,7 +275,7 @@ def test_bone_lists_match_the_specification() -> None:
                 "hind_foot": ("*_ankle", "*_hind_paw"),
             }
         ),
-    }
+    } == procedural.QUADRUPED_BONES
 
 
 def test_joints_and_bones_lie_inside_the_mesh(case: Character) -> None:

@@ -15,8 +15,8 @@ from scipy.spatial import cKDTree
 from sdfilter import (
     REPO,
     SAMPLE_CHARACTERS,
-    arrays,
     Character,
+    arrays,
     cgal,
     inverted_faces,
     mesh_set,
@@ -158,7 +158,7 @@ def test_stretch_lengthens_the_marked_part_along_its_bone():
     dog = procedural("quadruped_longneck")
     ms = mesh_set(dog)
     vertices, faces = ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
-    marked, t = neck_marks(dog, vertices, faces, 0.35, 0.65)
+    marked, _ = neck_marks(dog, vertices, faces, 0.35, 0.65)
     in_marks = np.unique(faces[marked])
     whole_neck = np.unique(neck_marks(dog, vertices, faces, 0.0, 1.0)[0].nonzero()[0])
     neck_vertices = np.unique(faces[whole_neck])

@@ -199,20 +199,21 @@ def test_quality_as_importance_needs_quality(hero):
 
 def test_quality_keeps_the_painted_details(hero):
     """Quality 0 on the head keeps its detail; the rest is smoothed as usual."""
-    vertices, faces = arrays(hero)
+    vertices, _ = arrays(hero)
     ms = mesh_set(hero)
     ms.compute_scalar_by_function_per_vertex(q=f"y > {hero.joints['head'][1]} ? 0 : 1")
     _, _, kept = stylize(hero, ms, use_quality_as_importance=True, w_smooth=1000.0)
     _, _, smoothed = stylize(hero, w_smooth=1000.0)
     head = vertices[:, 1] > hero.joints["head"][1]
     _, _, unsmoothed = stylize(hero, w_smooth=0.0)
-    assert np.abs(kept[head] - unsmoothed[head]).max() < np.abs(smoothed[head] - unsmoothed[head]).max()
+    kept_change = np.abs(kept[head] - unsmoothed[head]).max()
+    assert kept_change < np.abs(smoothed[head] - unsmoothed[head]).max()
     assert not np.allclose(kept[~head], unsmoothed[~head])
 
 
 def test_marks_on_deleted_faces_are_ignored(hero, tmp_path):
     """Deleted elements (MeshLab keeps them until compacted) take no part and stay put."""
-    vertices, faces = arrays(hero)
+    _, faces = arrays(hero)
     ms = mesh_set(hero)
     select_faces(ms, np.arange(len(faces)) < 100)
     ms.meshing_remove_selected_faces()

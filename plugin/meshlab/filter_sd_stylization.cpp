@@ -45,9 +45,13 @@ FilterSDStylizationPlugin::FilterSDStylizationPlugin() {
 
 FilterSDStylizationPlugin::~FilterSDStylizationPlugin() = default;
 
-QString FilterSDStylizationPlugin::pluginName() const { return "FilterSDStylization"; }
+QString FilterSDStylizationPlugin::pluginName() const {
+  return "FilterSDStylization";
+}
 
-QString FilterSDStylizationPlugin::vendor() const { return "SD Stylize developers"; }
+QString FilterSDStylizationPlugin::vendor() const {
+  return "SD Stylize developers";
+}
 
 QString FilterSDStylizationPlugin::filterName(ActionIDType filter) const {
   return filter == FP_SD_STYLIZATION ? "SD Stylization" : QString();
@@ -122,10 +126,10 @@ RichParameterList FilterSDStylizationPlugin::initParameterList(const QAction*, c
                           "w_fH of Eq. 14: pull the head onto a sphere (Eq. 6-7). >= 0."));
   list.addParam(RichFloat("w_limb_capsule", w.limb_capsule, "Weight: capsule limbs",
                           "w_fL of Eq. 14: pull arms and legs onto capsules (Eq. 8-9). >= 0."));
-  list.addParam(RichFloat(
-      "w_smooth", w.smooth, "Weight: detail smoothing",
-      "w_s of Eq. 14: remove surface detail (Eq. 10). >= 0. It means the same at every "
-      "resolution: it is calibrated to meshes of 25,000 vertices like the paper's."));
+  list.addParam(
+      RichFloat("w_smooth", w.smooth, "Weight: detail smoothing",
+                "w_s of Eq. 14: remove surface detail (Eq. 10). >= 0. It means the same at every "
+                "resolution: it is calibrated to meshes of 25,000 vertices like the paper's."));
   list.addParam(RichFloat("w_signature", w.signature, "Weight: signature emphasis",
                           "w_a of Eq. 14: follow the emphasized selection (Eq. 12-13). >= 0."));
   list.addParam(RichFileOpen(
@@ -143,8 +147,8 @@ RichParameterList FilterSDStylizationPlugin::initParameterList(const QAction*, c
 }
 
 std::map<std::string, QVariant> FilterSDStylizationPlugin::applyFilter(
-    const QAction* action, const RichParameterList& parameters, MeshDocument& md,
-    unsigned int&, vcg::CallBackPos* cb) {
+    const QAction* action, const RichParameterList& parameters, MeshDocument& md, unsigned int&,
+    vcg::CallBackPos* cb) {
   if (ID(action) != FP_SD_STYLIZATION) wrongActionCalled(action);
   // A crash here would take the user's MeshLab session with it: everything becomes an
   // MLException, and the mesh is written only after the whole solve succeeded.
@@ -155,15 +159,17 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::applyFilter(
   } catch (const sds::Error& e) {
     throw MLException(QString("SD Stylization: ") + e.what());
   } catch (const std::bad_alloc&) {
-    throw MLException("SD Stylization: out of memory; decimate the mesh first "
-                      "(Filters > Remeshing > Simplification)");
+    throw MLException(
+        "SD Stylization: out of memory; decimate the mesh first "
+        "(Filters > Remeshing > Simplification)");
   } catch (const std::exception& e) {
     throw MLException(QString("SD Stylization: internal error: ") + e.what());
   }
 }
 
-std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
-    const RichParameterList& par, MeshModel& mesh, vcg::CallBackPos* cb) {
+std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichParameterList& par,
+                                                                   MeshModel& mesh,
+                                                                   vcg::CallBackPos* cb) {
   sds::StylizeParameters p;
   p.proportions.head = par.getFloat("head_proportion");
   p.proportions.body_to_feet = par.getFloat("body_to_feet_proportion");
@@ -184,8 +190,9 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
 
   const QString skeleton_path = par.getOpenFileName("skeleton_file");
   if (skeleton_path.isEmpty())
-    throw MLException("SD Stylization: no skeleton: set skeleton_file to the character's "
-                      "skeleton (JSON with the template's joint positions)");
+    throw MLException(
+        "SD Stylization: no skeleton: set skeleton_file to the character's "
+        "skeleton (JSON with the template's joint positions)");
   setup.skeleton = sds::read_skeleton_file(skeleton_path.toStdString());
   const int template_index = par.getEnum("template");
   const QString wanted = template_index >= 0 && template_index < kTemplates.size()
@@ -203,8 +210,9 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
   const bool use_quality = par.getBool("use_quality_as_importance");
   if (use_quality) {
     if (!mesh.hasDataMask(MeshModel::MM_VERTQUALITY))
-      throw MLException("SD Stylization: use_quality_as_importance needs per-vertex quality, "
-                        "and the mesh has none (compute or paint one first)");
+      throw MLException(
+          "SD Stylization: use_quality_as_importance needs per-vertex quality, "
+          "and the mesh has none (compute or paint one first)");
     setup.smoothing_weight = sds::meshlab::vertex_quality(mesh.cm, mm);
   }
 
@@ -245,8 +253,7 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(
       "(input %.3f); %d marked vertices; %d inverted faces; %s in %.3f s",
       a.head(), r.measured_output.head(), r.measured_input.head(), stylizer.marked_vertex_count(),
       r.inverted_faces, reuse ? "re-solved" : "solved",
-      reuse ? r.times.solve
-            : r.times.weights + r.times.assembly + r.times.factor + r.times.solve);
+      reuse ? r.times.solve : r.times.weights + r.times.assembly + r.times.factor + r.times.solve);
   return {
       {"head_proportion", a.head()},
       {"body_to_feet_proportion", a.body_to_feet()},

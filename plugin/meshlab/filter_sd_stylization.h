@@ -34,8 +34,8 @@ class FilterSDStylizationPlugin : public QObject, public FilterPlugin {
   int postCondition(const QAction*) const override;
   RichParameterList initParameterList(const QAction*, const MeshModel& m) override;
   std::map<std::string, QVariant> applyFilter(const QAction* action,
-                                              const RichParameterList& parameters,
-                                              MeshDocument& md, unsigned int& postConditionMask,
+                                              const RichParameterList& parameters, MeshDocument& md,
+                                              unsigned int& postConditionMask,
                                               vcg::CallBackPos* cb) override;
 
  private:

@@ -13,8 +13,8 @@ namespace sds::meshlab {
 struct MeshMatrices {
   Vertices V;
   Faces F;
-  std::vector<char> marked;          // vertices of selected faces (the signature marks)
-  std::vector<int> vertex_of_row;    // index into m.vert of each row of V
+  std::vector<char> marked;        // vertices of selected faces (the signature marks)
+  std::vector<int> vertex_of_row;  // index into m.vert of each row of V
   int selected_faces = 0;
 };
 
@@ -32,7 +32,9 @@ class Digest {
  public:
   void add(const void* data, size_t bytes);
   template <class T>
-  void add_value(const T& value) { add(&value, sizeof(T)); }
+  void add_value(const T& value) {
+    add(&value, sizeof(T));
+  }
   uint64_t value() const { return hash_; }
 
  private:

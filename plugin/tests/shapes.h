@@ -22,9 +22,9 @@ struct Mesh {
 inline Mesh icosphere(int levels, double radius = 1.0,
                       const Eigen::Vector3d& center = Eigen::Vector3d::Zero()) {
   const double g = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, g, 0}, {1, g, 0},  {-1, -g, 0}, {1, -g, 0},
-                                    {0, -1, g}, {0, 1, g},  {0, -1, -g}, {0, 1, -g},
-                                    {g, 0, -1}, {g, 0, 1},  {-g, 0, -1}, {-g, 0, 1}};
+  std::vector<Eigen::Vector3d> v = {{-1, g, 0}, {1, g, 0}, {-1, -g, 0}, {1, -g, 0},
+                                    {0, -1, g}, {0, 1, g}, {0, -1, -g}, {0, 1, -g},
+                                    {g, 0, -1}, {g, 0, 1}, {-g, 0, -1}, {-g, 0, 1}};
   std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
                                        {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
                                        {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
@@ -89,7 +89,8 @@ inline Mesh capsule(double radius, double length, int around = 32, int rings = 4
       f.push_back({at(ring, s), at(ring + 1, s + 1), at(ring + 1, s)});
     }
   const int top = static_cast<int>(v.size()) - 1;
-  for (int s = 0; s < around; ++s) f.push_back({top, at(ring_count - 1, s), at(ring_count - 1, s + 1)});
+  for (int s = 0; s < around; ++s)
+    f.push_back({top, at(ring_count - 1, s), at(ring_count - 1, s + 1)});
   Mesh m;
   m.V.resize(static_cast<Eigen::Index>(v.size()), 3);
   for (size_t i = 0; i < v.size(); ++i) m.V.row(i) = v[i];
@@ -129,12 +130,12 @@ inline SkeletonTemplate chain_template(int bones) {
 inline Skeleton biped_skeleton() {
   const SkeletonTemplate& t = biped_template();
   const std::map<std::string, Eigen::Vector3d> p = {
-      {"pelvis", {0, 0.50, 0}},        {"spine", {0, 0.62, 0}},
-      {"neck", {0, 0.70, 0}},          {"head", {0, 0.74, 0}},
-      {"head_top", {0, 0.98, 0}},      {"l_shoulder", {0.06, 0.69, 0}},
-      {"l_elbow", {0.07, 0.56, 0}},    {"l_wrist", {0.08, 0.44, 0}},
+      {"pelvis", {0, 0.50, 0}},         {"spine", {0, 0.62, 0}},
+      {"neck", {0, 0.70, 0}},           {"head", {0, 0.74, 0}},
+      {"head_top", {0, 0.98, 0}},       {"l_shoulder", {0.06, 0.69, 0}},
+      {"l_elbow", {0.07, 0.56, 0}},     {"l_wrist", {0.08, 0.44, 0}},
       {"l_hand", {0.085, 0.36, 0}},     {"r_shoulder", {-0.06, 0.69, 0}},
-      {"r_elbow", {-0.07, 0.56, 0}},   {"r_wrist", {-0.08, 0.44, 0}},
+      {"r_elbow", {-0.07, 0.56, 0}},    {"r_wrist", {-0.08, 0.44, 0}},
       {"r_hand", {-0.085, 0.36, 0}},    {"l_hip", {0.04, 0.48, 0}},
       {"l_knee", {0.045, 0.26, 0.01}},  {"l_ankle", {0.045, 0.04, -0.01}},
       {"l_toe", {0.045, 0.01, 0.04}},   {"r_hip", {-0.04, 0.48, 0}},

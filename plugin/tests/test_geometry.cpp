@@ -5,8 +5,8 @@
 #include "sdstylize/mesh_diagnosis.h"
 #include "shapes.h"
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include <random>
 

@@ -65,22 +65,26 @@ TEST(SkeletonFile, RoundTripsAndNamesItsErrors) {
     return t;
   };
   EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json("{", "f"); }), "not valid JSON"));
-  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(replaced("\"pelvis\"", "\"pelvsi\""), "f"); }),
-                       "unknown joint \"pelvsi\""));
-  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(replaced("\"biped\"", "\"bird\""), "f"); }),
-                       "unknown template"));
-  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(replaced("\"version\": 1", "\"version\": 2"), "f"); }),
-                       "version"));
-  EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(replaced("\"joints\"", "\"jionts\""), "f"); }),
-                       "unknown key"));
+  EXPECT_TRUE(
+      contains(error_of([&] { parse_skeleton_json(replaced("\"pelvis\"", "\"pelvsi\""), "f"); }),
+               "unknown joint \"pelvsi\""));
+  EXPECT_TRUE(
+      contains(error_of([&] { parse_skeleton_json(replaced("\"biped\"", "\"bird\""), "f"); }),
+               "unknown template"));
+  EXPECT_TRUE(contains(
+      error_of([&] { parse_skeleton_json(replaced("\"version\": 1", "\"version\": 2"), "f"); }),
+      "version"));
+  EXPECT_TRUE(
+      contains(error_of([&] { parse_skeleton_json(replaced("\"joints\"", "\"jionts\""), "f"); }),
+               "unknown key"));
   // Drop the pelvis: "missing".
   std::string missing = good;
   const size_t a = missing.find("\"pelvis\""), b = missing.find("\"spine\"");
   missing.erase(a, b - a);
   EXPECT_TRUE(contains(error_of([&] { parse_skeleton_json(missing, "f"); }),
                        "joint \"pelvis\" of the biped template is missing"));
-  EXPECT_TRUE(contains(error_of([&] { read_skeleton_file("/nonexistent/skeleton.json"); }),
-                       "cannot read"));
+  EXPECT_TRUE(
+      contains(error_of([&] { read_skeleton_file("/nonexistent/skeleton.json"); }), "cannot read"));
 }
 
 TEST(SkeletonFile, RefusesSkeletonsOfOtherMeshes) {
@@ -88,10 +92,10 @@ TEST(SkeletonFile, RefusesSkeletonsOfOtherMeshes) {
   Skeleton s = test::biped_skeleton();
   EXPECT_NO_THROW(check_skeleton_fits_mesh(s, box.V));
   s.joints.row(biped_template().joint_index("l_hand")) << 40, 0, 0;
-  EXPECT_TRUE(contains(error_of([&] { check_skeleton_fits_mesh(s, box.V); }),
-                       "\"l_hand\""));
+  EXPECT_TRUE(contains(error_of([&] { check_skeleton_fits_mesh(s, box.V); }), "\"l_hand\""));
   s = test::biped_skeleton();
-  s.joints.row(biped_template().joint_index("head_top")) = s.joints.row(biped_template().joint_index("head"));
+  s.joints.row(biped_template().joint_index("head_top")) =
+      s.joints.row(biped_template().joint_index("head"));
   EXPECT_TRUE(contains(error_of([&] { check_skeleton_fits_mesh(s, box.V); }), "zero length"));
 }
 
@@ -140,11 +144,17 @@ TEST(TargetSkeleton, ChildrenFollowTheirParents) {
 
 TEST(TargetSkeleton, RefusesOutOfRangeProportions) {
   const Skeleton s = test::biped_skeleton();
-  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {7.0, 0.0, 0.5}, 0.3); }),
+  EXPECT_TRUE(contains(error_of([&] {
+                         target_skeleton(s, {7.0, 0.0, 0.5}, 0.3);
+                       }),
                        "head_proportion = 7 is outside its range [1.5, 5]"));
-  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {2.0, 0.1, 0.5}, 0.3); }),
+  EXPECT_TRUE(contains(error_of([&] {
+                         target_skeleton(s, {2.0, 0.1, 0.5}, 0.3);
+                       }),
                        "body_to_feet_proportion"));
-  EXPECT_TRUE(contains(error_of([&] { target_skeleton(s, {2.0, 0.0, 1.5}, 0.3); }),
+  EXPECT_TRUE(contains(error_of([&] {
+                         target_skeleton(s, {2.0, 0.0, 1.5}, 0.3);
+                       }),
                        "body_width_proportion"));
   EXPECT_THROW(target_skeleton(s, {std::nan(""), 0.0, 0.5}, 0.3), Error);
 }

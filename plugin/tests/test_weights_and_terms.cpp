@@ -16,14 +16,17 @@ struct Limb {
   test::Mesh mesh;
   SkeletonTemplate layout = test::chain_template(2);
   Skeleton skeleton;
-  explicit Limb(double length = 2.0) : mesh(test::capsule(0.3, length, 32, static_cast<int>(20 * length))) {
+  explicit Limb(double length = 2.0)
+      : mesh(test::capsule(0.3, length, 32, static_cast<int>(20 * length))) {
     skeleton.layout = &layout;
     skeleton.joints.resize(3, 3);
     skeleton.joints << 0, 0, 0, 0, 0, length / 2, 0, 0, length;
   }
 };
 
-Eigen::MatrixXd dense(const WeightMatrix& W) { return Eigen::MatrixXd(W); }
+Eigen::MatrixXd dense(const WeightMatrix& W) {
+  return Eigen::MatrixXd(W);
+}
 
 }  // namespace
 
@@ -38,7 +41,8 @@ TEST(BoneHeat, WeightsArePartitionsOfUnityThatFollowTheBones) {
   // Bone 0's weight falls monotonically along the limb, from ~1 at its far end through a blend
   // at the joint to ~0 at the other end.
   std::vector<std::pair<double, double>> profile;
-  for (Eigen::Index i = 0; i < limb.mesh.V.rows(); ++i) profile.emplace_back(limb.mesh.V(i, 2), W(i, 0));
+  for (Eigen::Index i = 0; i < limb.mesh.V.rows(); ++i)
+    profile.emplace_back(limb.mesh.V(i, 2), W(i, 0));
   std::sort(profile.begin(), profile.end());
   for (size_t k = 1; k < profile.size(); ++k) {
     if (profile[k].first > profile[k - 1].first + 1e-9) {
@@ -62,7 +66,8 @@ TEST(BoneHeat, WeightsArePartitionsOfUnityThatFollowTheBones) {
 TEST(BoneHeat, DoesNotDependOnScaleOrWinding) {
   Limb limb;
   const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Eigen::MatrixXd W = dense(bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights);
+  const Eigen::MatrixXd W =
+      dense(bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights);
 
   Limb big;
   big.mesh.V *= 150.0;
@@ -95,7 +100,8 @@ TEST(BoneHeat, OnlyVisibleBonesAttract) {
   s.joints.resize(4, 3);
   s.joints << 0, 0, 0.2, 0, 0, 1.8, 1.25, 0, 0.2, 1.25, 0, 1.8;
   const test::Mesh fat = test::capsule(1.0, 2.0, 48, 40, 12);
-  const test::Mesh thin = test::translated(test::capsule(0.15, 2.0, 16, 40, 6), Eigen::Vector3d(1.25, 0, 0));
+  const test::Mesh thin =
+      test::translated(test::capsule(0.15, 2.0, 16, 40, 6), Eigen::Vector3d(1.25, 0, 0));
   const test::Mesh both = test::merge(fat, thin);
   const TriangleBVH bvh(both.V, both.F);
   const Eigen::MatrixXd W = dense(bone_heat_weights(both.V, both.F, s, bvh).weights);
@@ -124,8 +130,9 @@ TEST(BoneHeat, LooseComponentsTakeTheirNearestBone) {
 TEST(Rig, FitsTheHeadSphereAndLimbCapsules) {
   Limb limb;
   const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig = bind_rig(limb.mesh.V, limb.skeleton,
-                           bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig =
+      bind_rig(limb.mesh.V, limb.skeleton,
+               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
   // chain_template labels bones as hand (limbs): true radius 0.3, from the cylinder part.
   EXPECT_NEAR(rig.limb_radius[0] / 0.3, 1.0, 0.01);
   EXPECT_NEAR(rig.limb_radius[1] / 0.3, 1.0, 0.01);
@@ -146,8 +153,9 @@ TEST(Rig, FitsTheHeadSphereAndLimbCapsules) {
 TEST(EnergyTerms, IdentityTargetSkeletonGivesBackTheMesh) {
   Limb limb;
   const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig = bind_rig(limb.mesh.V, limb.skeleton,
-                           bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig =
+      bind_rig(limb.mesh.V, limb.skeleton,
+               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
   TargetSkeleton same{limb.skeleton, Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(2), {}};
   const std::vector<char> none(limb.mesh.V.rows(), 0);
   const MarkedBones marks = marked_bones(rig, none);
@@ -164,19 +172,24 @@ TEST(EnergyTerms, IdentityTargetSkeletonGivesBackTheMesh) {
 TEST(EnergyTerms, ScalingTheBonesScalesTheLimb) {
   Limb limb(6.0);
   const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig = bind_rig(limb.mesh.V, limb.skeleton,
-                           bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig =
+      bind_rig(limb.mesh.V, limb.skeleton,
+               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
   const std::vector<char> none(limb.mesh.V.rows(), 0);
   // Same length and width scale 0.5: Eq. 3 is the uniform scaling about the root, everywhere.
-  TargetSkeleton half{limb.skeleton, Eigen::VectorXd::Constant(2, 0.5), Eigen::VectorXd::Constant(2, 0.5), {}};
+  TargetSkeleton half{
+      limb.skeleton, Eigen::VectorXd::Constant(2, 0.5), Eigen::VectorXd::Constant(2, 0.5), {}};
   half.skeleton.joints *= 0.5;
-  const Vertices T = body_proportion_targets(rig, pose_bones(rig, half, marked_bones(rig, none), 0.0));
+  const Vertices T =
+      body_proportion_targets(rig, pose_bones(rig, half, marked_bones(rig, none), 0.0));
   EXPECT_NEAR((T - 0.5 * limb.mesh.V).cwiseAbs().maxCoeff(), 0.0, 1e-12);
   // Length 0.5, width 0.8: (x, y, z) -> (0.8x, 0.8y, z/2) where a vertex is bound to one bone
   // and projects inside it.
-  TargetSkeleton thin{limb.skeleton, Eigen::VectorXd::Constant(2, 0.5), Eigen::VectorXd::Constant(2, 0.8), {}};
+  TargetSkeleton thin{
+      limb.skeleton, Eigen::VectorXd::Constant(2, 0.5), Eigen::VectorXd::Constant(2, 0.8), {}};
   thin.skeleton.joints *= 0.5;
-  const Vertices U = body_proportion_targets(rig, pose_bones(rig, thin, marked_bones(rig, none), 0.0));
+  const Vertices U =
+      body_proportion_targets(rig, pose_bones(rig, thin, marked_bones(rig, none), 0.0));
   int checked = 0;
   for (Eigen::Index i = 0; i < limb.mesh.V.rows(); ++i) {
     const Eigen::RowVector3d v = limb.mesh.V.row(i);
@@ -192,8 +205,9 @@ TEST(EnergyTerms, ScalingTheBonesScalesTheLimb) {
 TEST(EnergyTerms, StretchLengthensTheMarkedIntervalMonotonically) {
   Limb limb;
   const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig = bind_rig(limb.mesh.V, limb.skeleton,
-                           bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig =
+      bind_rig(limb.mesh.V, limb.skeleton,
+               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
   std::vector<char> marked(limb.mesh.V.rows(), 0);
   for (Eigen::Index i = 0; i < limb.mesh.V.rows(); ++i)
     marked[i] = limb.mesh.V(i, 2) > 1.3 && limb.mesh.V(i, 2) < 1.7;
@@ -204,7 +218,8 @@ TEST(EnergyTerms, StretchLengthensTheMarkedIntervalMonotonically) {
   EXPECT_NEAR(marks.t_end[1], 0.7, 0.06);
 
   // The usual SD case: the bone shrinks (k = 0.257, the prototype's camel neck).
-  TargetSkeleton shrink{limb.skeleton, Eigen::VectorXd::Constant(2, 0.257), Eigen::VectorXd::Ones(2), {}};
+  TargetSkeleton shrink{
+      limb.skeleton, Eigen::VectorXd::Constant(2, 0.257), Eigen::VectorXd::Ones(2), {}};
   double previous_ratio = 0;
   for (double S : {0.0, 0.5, 1.0, 2.0}) {
     const PosedBones pose = pose_bones(rig, shrink, marks, S);
@@ -220,7 +235,8 @@ TEST(EnergyTerms, StretchLengthensTheMarkedIntervalMonotonically) {
     }
     previous_ratio = ratio;
     // The bone's child joint follows the stretched bone.
-    EXPECT_NEAR((pose.skeleton.b(1) - pose.skeleton.a(1)).norm(), 0.257 * (1 + S * (tb - ta)), 1e-12);
+    EXPECT_NEAR((pose.skeleton.b(1) - pose.skeleton.a(1)).norm(), 0.257 * (1 + S * (tb - ta)),
+                1e-12);
   }
   // Unmarked bones and unmarked meshes do not move.
   const PosedBones pose = pose_bones(rig, shrink, marks, 2.0);
@@ -236,8 +252,9 @@ TEST(EnergyTerms, EnlargePushesMarksAwayFromTheirBone) {
   Limb limb;
   limb.mesh.V.col(0) *= 1.5;
   const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig = bind_rig(limb.mesh.V, limb.skeleton,
-                           bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig =
+      bind_rig(limb.mesh.V, limb.skeleton,
+               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
   std::vector<char> marked(limb.mesh.V.rows(), 0);
   for (Eigen::Index i = 0; i < limb.mesh.V.rows(); ++i)
     marked[i] = limb.mesh.V(i, 2) > 1.4 && limb.mesh.V(i, 2) < 1.6;

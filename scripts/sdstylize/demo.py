@@ -41,7 +41,8 @@ def main(argv: list[str] | None = None) -> int:
         if not mesh.is_file():
             raise SystemExit(f"{mesh} is missing: run `make setup` first")
         picture = args.out / f"{name}.png"
-        result = stylize(mesh, args.out / f"{name}.ply", skeleton=skeleton, picture=picture, **params)
+        out = args.out / f"{name}.ply"
+        result = stylize(mesh, out, skeleton=skeleton, picture=picture, **params)
         report = result.report
         report.write(args.out / f"{name}.report.json")
         measured = report.measured["output"]["head_proportion"]

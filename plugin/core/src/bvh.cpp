@@ -10,8 +10,8 @@ namespace {
 
 constexpr int kLeafSize = 4;
 
-bool segment_meets_box(const Eigen::Vector3d& p, const Eigen::Vector3d& d, const Eigen::Vector3d& lo,
-                       const Eigen::Vector3d& hi) {
+bool segment_meets_box(const Eigen::Vector3d& p, const Eigen::Vector3d& d,
+                       const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   double t0 = 0.0, t1 = 1.0;
   for (int a = 0; a < 3; ++a) {
     if (std::abs(d[a]) < 1e-300) {

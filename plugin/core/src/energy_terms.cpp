@@ -7,7 +7,9 @@
 namespace sds {
 namespace {
 
-bool is_limb(BoneLabel label) { return label == BoneLabel::Hand || label == BoneLabel::Feet; }
+bool is_limb(BoneLabel label) {
+  return label == BoneLabel::Hand || label == BoneLabel::Feet;
+}
 
 /// Target of the part of a vertex bound to bone j, given its (possibly reshaped) offset
 /// from the bone: a''_j + along_j(t) (b_j - a_j) + R_j (v - proj_j(v)) (Eq. 3).

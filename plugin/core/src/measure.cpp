@@ -28,8 +28,8 @@ BodyAxes body_axes(const Skeleton& s) {
     feet = 0.25 * (joint(s, "l_front_paw") + joint(s, "r_front_paw") + joint(s, "l_hind_paw") +
                    joint(s, "r_hind_paw"));
     top = 0.5 * (joint(s, "pelvis") + joint(s, "chest"));
-    lateral = joint(s, "l_shoulder") - joint(s, "r_shoulder") + joint(s, "l_hip") -
-              joint(s, "r_hip");
+    lateral =
+        joint(s, "l_shoulder") - joint(s, "r_shoulder") + joint(s, "l_hip") - joint(s, "r_hip");
   } else {
     feet = 0.5 * (joint(s, "l_ankle") + joint(s, "r_ankle"));
     top = joint(s, "head_top");
@@ -62,8 +62,8 @@ int count_inverted_faces(const Vertices& before, const Vertices& after, const Fa
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     auto normal = [&](const Vertices& V) {
       const Eigen::Vector3d a = V.row(F(f, 0));
-      return Eigen::Vector3d((Eigen::Vector3d(V.row(F(f, 1))) - a)
-                                 .cross(Eigen::Vector3d(V.row(F(f, 2))) - a));
+      return Eigen::Vector3d(
+          (Eigen::Vector3d(V.row(F(f, 1))) - a).cross(Eigen::Vector3d(V.row(F(f, 2))) - a));
     };
     const Eigen::Vector3d n0 = normal(before), n1 = normal(after);
     if (n0.norm() > 0 && n1.norm() > 0 && n0.dot(n1) < 0) ++count;

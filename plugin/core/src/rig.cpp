@@ -8,7 +8,9 @@
 namespace sds {
 namespace {
 
-bool is_limb(BoneLabel label) { return label == BoneLabel::Hand || label == BoneLabel::Feet; }
+bool is_limb(BoneLabel label) {
+  return label == BoneLabel::Hand || label == BoneLabel::Feet;
+}
 
 /// Least-squares sphere through weighted points: the algebraic (Kasa) fit, refined by
 /// Gauss-Newton on the geometric distance |p - c| - r. Returns false when it does not settle.

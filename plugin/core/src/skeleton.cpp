@@ -30,9 +30,8 @@ SkeletonTemplate make_template(const std::string& name, std::vector<std::string>
                                const std::string& head) {
   for (const BoneRow& r : left) rows.push_back(r);
   for (const BoneRow& r : left)
-    rows.push_back(
-        BoneRow{other_side(r.name), other_side(r.from), other_side(r.to), r.label,
-                r.height_related});
+    rows.push_back(BoneRow{other_side(r.name), other_side(r.from), other_side(r.to), r.label,
+                           r.height_related});
   SkeletonTemplate t;
   t.name = name;
   t.joint_names = std::move(joints);
@@ -63,11 +62,11 @@ SkeletonTemplate build_biped() {
       {"l_shin", "l_knee", "l_ankle", L::Feet, true},
       {"l_foot", "l_ankle", "l_toe", L::Feet, false},
   };
-  return make_template("biped",
-                       {"pelvis", "spine", "neck", "head", "head_top", "l_shoulder", "l_elbow",
-                        "l_wrist", "l_hand", "r_shoulder", "r_elbow", "r_wrist", "r_hand", "l_hip",
-                        "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe"},
-                       rows, left, "head");
+  return make_template(
+      "biped", {"pelvis",  "spine",   "neck",       "head",    "head_top", "l_shoulder", "l_elbow",
+                "l_wrist", "l_hand",  "r_shoulder", "r_elbow", "r_wrist",  "r_hand",     "l_hip",
+                "l_knee",  "l_ankle", "l_toe",      "r_hip",   "r_knee",   "r_ankle",    "r_toe"},
+      rows, left, "head");
 }
 
 SkeletonTemplate build_quadruped() {
@@ -91,9 +90,10 @@ SkeletonTemplate build_quadruped() {
   };
   return make_template(
       "quadruped",
-      {"pelvis", "spine", "chest", "head", "snout", "tail_tip", "l_shoulder", "l_elbow", "l_wrist",
-       "l_front_paw", "r_shoulder", "r_elbow", "r_wrist", "r_front_paw", "l_hip", "l_knee",
-       "l_ankle", "l_hind_paw", "r_hip", "r_knee", "r_ankle", "r_hind_paw"},
+      {"pelvis",     "spine",       "chest",   "head",        "snout",      "tail_tip",
+       "l_shoulder", "l_elbow",     "l_wrist", "l_front_paw", "r_shoulder", "r_elbow",
+       "r_wrist",    "r_front_paw", "l_hip",   "l_knee",      "l_ankle",    "l_hind_paw",
+       "r_hip",      "r_knee",      "r_ankle", "r_hind_paw"},
       rows, left, "head");
 }
 
@@ -236,8 +236,7 @@ void check_skeleton_fits_mesh(const Skeleton& skeleton, const Vertices& V) {
     const double outside = (p - p.cwiseMax(lo).cwiseMin(hi)).norm();
     if (outside > 0.25 * diagonal)
       throw Error("skeleton joint \"" + t.joint_names[j] + "\" at " + format_point(p.transpose()) +
-                  " lies far outside the mesh (bounding box diagonal " +
-                  std::to_string(diagonal) +
+                  " lies far outside the mesh (bounding box diagonal " + std::to_string(diagonal) +
                   "): the skeleton belongs to another mesh, or uses other units or axes");
   }
   for (int b = 0; b < t.bone_count(); ++b)

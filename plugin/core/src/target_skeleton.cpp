@@ -87,7 +87,8 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
       case BoneLabel::Shoulder:
       case BoneLabel::Hip: group_scale = width_scale; break;
     }
-    const double target_length = j == t.head_bone ? s.length(j) : group_scale * symmetric_length(s, j);
+    const double target_length =
+        j == t.head_bone ? s.length(j) : group_scale * symmetric_length(s, j);
     out.length_scale[j] = target_length / s.length(j);
     out.width_scale[j] = j == t.head_bone ? 1.0 : width_scale;
     const BoneSpec& bone = t.bones[j];

@@ -28,8 +28,9 @@ class TriangleBVH {
   };
   template <class Visit>
   void visit_segment(const Eigen::Vector3d& p, const Eigen::Vector3d& q, Visit&& visit) const;
-  void build(int slot, int begin, int end, std::vector<int>& order, const std::vector<Eigen::Vector3d>& centroid,
-             const std::vector<Eigen::Vector3d>& lo, const std::vector<Eigen::Vector3d>& hi);
+  void build(int slot, int begin, int end, std::vector<int>& order,
+             const std::vector<Eigen::Vector3d>& centroid, const std::vector<Eigen::Vector3d>& lo,
+             const std::vector<Eigen::Vector3d>& hi);
 
   struct Triangle {
     Eigen::Vector3d p0, e1, e2;  // corner and edge vectors, for Moller-Trumbore

@@ -20,7 +20,7 @@ struct MeshProportions {
   double head_length = 0;  // extent along up of the vertices mostly bound to the head bone
   double body_width = 0;   // extent along lateral of the torso (body, shoulder, hip bones)
 
-  double head() const { return height / head_length; }         // measured rho_H
+  double head() const { return height / head_length; }                  // measured rho_H
   double body_width_ratio() const { return body_width / head_length; }  // measured delta_WB
 };
 

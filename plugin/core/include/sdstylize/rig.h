@@ -40,7 +40,6 @@ constexpr double kBoundWeight = 0.5;
 
 /// Binds `skeleton` to the mesh with the given weights. head_radius > 0 replaces the fitted
 /// radius (Sec. 3.3.2: the user may give it).
-Rig bind_rig(const Vertices& V, const Skeleton& skeleton, WeightMatrix weights,
-             double head_radius);
+Rig bind_rig(const Vertices& V, const Skeleton& skeleton, WeightMatrix weights, double head_radius);
 
 }  // namespace sds
