@@ -18,7 +18,8 @@ test-python:
 	$(PY) -m pytest -q tests
 
 bench: setup
-	$(PY) bench/run.py --out bench/results.json
+	$(PY) bench/run.py
+	$(PY) bench/proxy.py
 
 lint:
 	$(PY) -m ruff check scripts tests bench
