@@ -9,8 +9,6 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-import numpy as np
-import pymeshlab
 import pytest
 from sdstylize.procedural import humanoid, quadruped
 
@@ -30,20 +28,3 @@ def hero(characters: Path, tmp_path: Path) -> Path:
     for name in ("hero.ply", "hero.skeleton.json"):
         shutil.copy(characters / name, tmp_path / name)
     return tmp_path / "hero.ply"
-
-
-_OWNERS: list[pymeshlab.MeshSet] = []
-
-
-def load(path: Path) -> pymeshlab.Mesh:
-    """The mesh of a file. A MeshSet owns its meshes (a Mesh outlives it as a dangling view),
-    so the sets are kept for the session."""
-    meshes = pymeshlab.MeshSet()
-    meshes.load_new_mesh(str(path))
-    _OWNERS.append(meshes)
-    return meshes.current_mesh()
-
-
-def arrays(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    mesh = load(path)
-    return mesh.vertex_matrix(), mesh.face_matrix()

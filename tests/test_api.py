@@ -10,7 +10,7 @@ import numpy as np
 import pymeshlab
 import pytest
 import sdstylize
-from conftest import arrays, load
+from meshfiles import arrays, load
 from PIL import Image
 from sdstylize import meshio, render
 from sdstylize.params import Parameters

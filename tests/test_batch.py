@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import arrays
+from meshfiles import arrays
 from sdstylize import batch
 from sdstylize.params import Parameters
 from test_cli import SCRIPTS, cells_not_blank, sdstylize_cli

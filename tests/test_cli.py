@@ -13,7 +13,7 @@ import numpy as np
 import pymeshlab
 import pytest
 import sdstylize
-from conftest import arrays
+from meshfiles import arrays
 from PIL import Image
 from sdstylize import render
 

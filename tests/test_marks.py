@@ -9,7 +9,7 @@ import numpy as np
 import pymeshlab
 import pytest
 import sdstylize
-from conftest import load
+from meshfiles import load
 from sdstylize import geometry, marks
 
 
