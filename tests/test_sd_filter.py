@@ -1,8 +1,9 @@
-"""The SD Stylization filter's contract (../shared/SPEC.md, "Behaviours a user can check"),
-through pymeshlab, on characters with known skeletons."""
+"""The SD Stylization filter's contract, the behaviours a user can check (README), through
+pymeshlab, on characters with known skeletons."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -212,6 +213,12 @@ def test_symmetric_input_gives_symmetric_output(name):
     assert np.abs(mirrored - out).max() < 1e-9 * height(out)
 
 
+# The environment the test session started with: Dask's LocalCluster (the batch tests) sets
+# OPENBLAS_NUM_THREADS=1 in this process, and a different BLAS thread count changes the last
+# bits of a factorization.
+_ENVIRONMENT = dict(os.environ)
+
+
 def test_same_input_gives_the_same_output_bit_for_bit():
     script = (
         "import sys, numpy as np, pymeshlab, sdstylize; sdstylize.load()\n"
@@ -226,11 +233,16 @@ def test_same_input_gives_the_same_output_bit_for_bit():
             capture_output=True,
             check=True,
             cwd=REPO,
+            env=_ENVIRONMENT,
         ).stdout
         for _ in range(2)
     ]
-    _, _, here = stylize(armadillo)
-    assert runs[0] == runs[1] == here.tobytes()
+    assert runs[0] == runs[1]
+    # In this process too: a fresh binding and factorization (another mesh in between).
+    _, _, first = stylize(armadillo)
+    stylize(procedural("quadruped"))
+    _, _, second = stylize(armadillo)
+    assert first.tobytes() == second.tobytes()
 
 
 @pytest.mark.parametrize("name", ["humanoid", "quadruped", "armadillo", "camel"])
