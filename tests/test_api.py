@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -73,35 +76,45 @@ def test_the_report_records_the_float32_values_the_filter_received(hero: Path) -
 @pytest.mark.parametrize(
     ("changes", "words"),
     [
-        ({"head_proportion": 7.0}, ["head_proportion", "[1.5, 5]"]),
-        ({"head_proportion": 1.2}, ["head_proportion", "[1.5, 5]"]),
-        ({"body_to_feet_proportion": 0.1}, ["body_to_feet_proportion", "or 0"]),
-        ({"stretch_factor": 11.0}, ["stretch_factor", "[0, 10]"]),
-        ({"w_proportion": 0.0}, ["w_proportion", "(0, inf)"]),
-        ({"w_smooth": -1.0}, ["w_smooth"]),
-        ({"head_radius": float("nan")}, ["head_radius"]),
-        ({"template": "snake"}, ["template", "biped"]),
-        ({"head_proportion": "2"}, ["head_proportion", "number"]),
+        ({"head_proportion": 7.0}, "head_proportion = 7 is outside its range [1.5, 5]"),
+        ({"head_proportion": 1.2}, "head_proportion = 1.2 is outside its range [1.5, 5]"),
+        ({"body_to_feet_proportion": 0.1}, "[0.3, 5] (or 0 to keep the input's own ratio)"),
+        ({"stretch_factor": 11.0}, "stretch_factor = 11 is outside its range [0, 10]"),
+        ({"w_proportion": 0.0}, "w_proportion must be positive"),
+        ({"w_smooth": -1.0}, "w_smooth = -1 is outside its range"),
+        ({"head_radius": float("nan")}, "head_radius must be 0 (fit it) or a positive length"),
+        ({"template": "snake"}, "template 'snake' is not one of the filter's"),
+        ({"template": "quadruped"}, "biped skeleton but template is quadruped"),
     ],
 )
-def test_out_of_range_parameters_fail_before_the_filter(
-    hero: Path, changes: dict[str, object], words: list[str]
+def test_the_filter_refuses_bad_parameters_with_its_message(
+    hero: Path, tmp_path: Path, changes: dict[str, object], words: str
 ) -> None:
-    # MeshLab would clamp head_proportion=7 to 5 silently; Python refuses it.
-    with pytest.raises(sdstylize.ParameterError) as error:
-        sdstylize.stylize(hero, **changes)
-    for word in words:
-        assert word in str(error.value)
+    # Python does not check the ranges: the filter does (it no longer clamps outside the GUI).
+    before = len(meshio.QUARANTINED)
+    with pytest.raises(sdstylize.FilterError) as error:
+        sdstylize.stylize(hero, tmp_path / "never.ply", **changes)
+    assert words in str(error.value)
+    assert not str(error.value).startswith("Failed to apply filter")  # pymeshlab's preamble
+    assert not (tmp_path / "never.ply").exists()
+    assert len(meshio.QUARANTINED) == before + 1  # the set the filter raised on is kept
 
 
-def test_parameters_accept_their_boundaries_and_zero_body_to_feet() -> None:
+def test_parameters_are_typed_and_converted_to_the_filters_keywords() -> None:
     p = Parameters(head_proportion=1.5, body_width_proportion=1.0, body_to_feet_proportion=0.0)
-    assert p.with_values(head_proportion=5.0).head_proportion == 5.0
-    assert Parameters(stretch_factor=10.0).stretch_factor == 10.0
+    assert p.with_values(head_proportion=7).head_proportion == 7.0  # the filter judges it
     with pytest.raises(sdstylize.ParameterError, match="unknown parameter"):
         p.with_values(head_propotion=2.0)
+    with pytest.raises(sdstylize.ParameterError, match="head_proportion must be a number"):
+        Parameters(head_proportion="2")  # type: ignore[arg-type]
+    with pytest.raises(sdstylize.ParameterError, match="True or False"):
+        Parameters(use_quality_as_importance=1)  # type: ignore[arg-type]
     kwargs = p.filter_kwargs("/x.json", "quadruped")
-    assert kwargs["template"] == 1 and kwargs["skeleton_file"] == "/x.json"
+    assert kwargs["template"] == "quadruped" and kwargs["skeleton_file"] == "/x.json"
+    assert "template" not in p.filter_kwargs("/x.json", None)  # the filter's default
+    assert set(p.float_names()) <= set(kwargs) and "stretch_factor" in p.float_names()
+    assert "in [1.5, 5]" in Parameters.help("head_proportion")
+    assert Parameters.help("head_proportion").endswith("(default 2.5)")
 
 
 def test_a_missing_skeleton_is_a_clear_error(hero: Path) -> None:
@@ -120,24 +133,16 @@ def test_an_explicit_skeleton_and_in_memory_mesh(hero: Path, characters: Path) -
     assert result.mesh.vertex_number() == mesh.vertex_number()
 
 
-def test_a_template_that_contradicts_the_skeleton_is_refused(hero: Path) -> None:
-    with pytest.raises(sdstylize.ParameterError, match="set template to biped"):
-        sdstylize.stylize(hero, template="quadruped")
-
-
-def test_a_skeleton_of_another_mesh_is_refused_before_pymeshlab(hero: Path, tmp_path: Path) -> None:
-    # The filter would refuse it too, but a refusal inside pymeshlab 2025.7 corrupts the
-    # process's heap: Python refuses first, with the filter's words.
+def test_a_skeleton_of_another_mesh_is_refused_by_the_filter(hero: Path, tmp_path: Path) -> None:
     skeleton = json.loads(hero.with_name("hero.skeleton.json").read_text())
     skeleton["joints"] = {k: [10 * c for c in v] for k, v in skeleton["joints"].items()}
     wrong = tmp_path / "wrong.skeleton.json"
     wrong.write_text(json.dumps(skeleton))
     before = hero.read_bytes()
-    with pytest.raises(sdstylize.SkeletonError, match="lies far outside the mesh"):
+    with pytest.raises(sdstylize.FilterError, match=r'skeleton joint "\w+" at .* lies far outside'):
         sdstylize.stylize(hero, tmp_path / "never.ply", skeleton=wrong)
     assert hero.read_bytes() == before
     assert not (tmp_path / "never.ply").exists()
-    assert not meshio.pymeshlab_state.tainted
 
 
 @pytest.mark.parametrize(
@@ -147,19 +152,36 @@ def test_a_skeleton_of_another_mesh_is_refused_before_pymeshlab(hero: Path, tmp_
         (lambda d: d["joints"].update(tail=[0, 0, 0]), 'unknown joint "tail"'),
         (lambda d: d.update(extra=1), 'unknown key "extra"'),
         (lambda d: d.update(version=2), '"version" must be 1'),
-        (lambda d: d["joints"].update(neck=[0, 1]), "three numbers"),
-        (lambda d: d["joints"].update(spine=d["joints"]["pelvis"]), "zero length"),
+        (lambda d: d.update(template="snake"), "template 'snake' is not one of the filter's"),
+        (lambda d: d.update(template=7), '"template" must be "biped" or "quadruped"'),
+        (lambda d: d.pop("template"), '"template" must be "biped" or "quadruped"'),
+        (lambda d: d["joints"].update(neck=[0, 1]), 'joint "neck" must be an array of three'),
+        (
+            lambda d: d["joints"].update(spine=d["joints"]["pelvis"]),
+            'joints "pelvis" and "spine" coincide',
+        ),
+        (lambda d: d.clear(), '"format" must be "sdstylize-skeleton"'),
     ],
 )
-def test_bad_skeleton_files_are_explained(
+def test_bad_skeleton_files_are_explained_by_the_filter(
     hero: Path, tmp_path: Path, edit: object, words: str
 ) -> None:
     document = json.loads(hero.with_name("hero.skeleton.json").read_text())
     edit(document)  # type: ignore[operator]
     path = tmp_path / "bad.skeleton.json"
     path.write_text(json.dumps(document))
-    with pytest.raises(sdstylize.SkeletonError, match=words):
+    with pytest.raises(sdstylize.FilterError) as error:
         sdstylize.stylize(hero, skeleton=path)
+    assert words in str(error.value)
+
+
+def test_unreadable_skeleton_files_are_explained_by_the_filter(hero: Path, tmp_path: Path) -> None:
+    broken = tmp_path / "broken.skeleton.json"
+    broken.write_text("{not json")
+    with pytest.raises(sdstylize.FilterError, match="is not valid JSON"):
+        sdstylize.stylize(hero, skeleton=broken)
+    with pytest.raises(sdstylize.FilterError, match="cannot read the skeleton file"):
+        sdstylize.stylize(hero, skeleton=tmp_path / "missing.skeleton.json")
 
 
 def test_quality_as_importance_needs_quality(hero: Path) -> None:
@@ -167,7 +189,7 @@ def test_quality_as_importance_needs_quality(hero: Path) -> None:
         sdstylize.stylize(hero, use_quality_as_importance=True)
 
 
-def test_a_filter_refusal_becomes_a_filter_error_and_taints_the_process(
+def test_a_filter_refusal_becomes_a_filter_error_and_its_set_is_kept(
     hero: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     apply_filter = pymeshlab.MeshSet.apply_filter
@@ -180,11 +202,61 @@ def test_a_filter_refusal_becomes_a_filter_error_and_taints_the_process(
         )
 
     monkeypatch.setattr(pymeshlab.MeshSet, "apply_filter", refuse)
-    monkeypatch.setattr(meshio.pymeshlab_state, "tainted", False)
+    monkeypatch.setattr(meshio, "QUARANTINED", [])
     with pytest.raises(sdstylize.FilterError) as error:
         sdstylize.stylize(hero)
     assert str(error.value) == "SD Stylization: no good"
-    assert meshio.pymeshlab_state.tainted
+    assert len(meshio.QUARANTINED) == 1 and isinstance(meshio.QUARANTINED[0], pymeshlab.MeshSet)
+
+
+def test_the_quarantine_passes_other_errors_on_and_keeps_the_set() -> None:
+    meshes = pymeshlab.MeshSet()
+    with pytest.raises(KeyError), meshio.quarantine(meshes, meshio.MeshIOError):
+        raise KeyError("not pymeshlab's")
+    assert meshio.QUARANTINED[-1] is meshes
+    with meshio.quarantine(pymeshlab.MeshSet(), meshio.MeshIOError):
+        pass  # nothing raised: nothing kept
+    assert meshio.QUARANTINED[-1] is meshes
+
+
+def test_a_process_goes_on_after_many_refusals(hero: Path, tmp_path: Path) -> None:
+    """pymeshlab 2025.7 crashes when a MeshSet whose last filter raised is destroyed (PyMeshLab
+    issue #399): after twenty refusals of every kind, one process still converts normally."""
+    script = f"""
+import sdstylize
+from pathlib import Path
+hero, folder = Path({str(hero)!r}), Path({str(tmp_path)!r})
+(folder / "bad.skeleton.json").write_text("{{}}")
+for attempt in range(20):
+    kind = attempt % 4
+    try:
+        if kind == 0:
+            sdstylize.stylize(hero, head_proportion=7.0)
+        elif kind == 1:
+            sdstylize.stylize(hero, skeleton=folder / "bad.skeleton.json")
+        elif kind == 2:
+            sdstylize.stylize(folder / "missing.ply")
+        else:
+            sdstylize.stylize(hero, template="snake")
+    except (sdstylize.FilterError, sdstylize.MeshIOError):
+        pass
+    else:
+        raise SystemExit("not refused")
+for _ in range(3):
+    result = sdstylize.stylize(hero, folder / "after.ply", head_proportion=2.0)
+print(result.report.measured["output"]["head_proportion"])
+"""
+    scripts = Path(sdstylize.__file__).resolve().parents[1]
+    run = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        env={**os.environ, "PYTHONPATH": str(scripts)},
+    )
+    assert run.returncode == 0, run.stderr
+    assert float(run.stdout) == pytest.approx(2.0, abs=0.3)
 
 
 def test_the_input_is_never_overwritten(hero: Path) -> None:

@@ -172,6 +172,40 @@ def test_a_killed_worker_costs_its_mesh_one_retry(folder: Path, tmp_path: Path) 
         assert len(arrays(out / f"{name}.ply")[0]) == len(arrays(folder / f"{name}.ply")[0])
 
 
+def test_a_worker_goes_on_after_the_filter_refuses_a_mesh(
+    characters: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import multiprocessing
+
+    source = tmp_path / "in"
+    source.mkdir()
+    for name in ("a_bad", "b_hero", "c_hero"):
+        shutil.copy(characters / "hero.ply", source / f"{name}.ply")
+        shutil.copy(characters / "hero.skeleton.json", source / f"{name}.skeleton.json")
+    bad = json.loads((source / "a_bad.skeleton.json").read_text())
+    del bad["joints"]["l_knee"]
+    (source / "a_bad.skeleton.json").write_text(json.dumps(bad))
+    started: list[object] = []
+    get_context = multiprocessing.get_context
+
+    class Counting:
+        def __init__(self, method: str) -> None:
+            self.context = get_context(method)
+            self.Pipe = self.context.Pipe
+
+        def Process(self, *args: object, **kwargs: object) -> object:
+            process = self.context.Process(*args, **kwargs)  # type: ignore[arg-type]
+            started.append(process)
+            return process
+
+    monkeypatch.setattr(batch.multiprocessing, "get_context", Counting)
+    out = tmp_path / "out"
+    outcome = batch.run_batch(_jobs(source, out), out, workers=1, progress=False)
+    assert [r.status for r in outcome.reports] == ["failed", "ok", "ok"]
+    assert 'joint "l_knee" of the biped template is missing' in (outcome.reports[0].error or "")
+    assert len(started) == 1  # the refusal did not retire the worker
+
+
 def test_the_same_batch_on_a_dask_cluster(folder: Path, tmp_path: Path) -> None:
     from distributed import LocalCluster
 

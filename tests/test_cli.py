@@ -100,13 +100,14 @@ def test_a_grid_sweep_and_its_sheet(hero: Path, tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "words"),
     [
-        (["--head-proportion", "7"], "head_proportion = 7 is outside its range [1.5, 5]"),
         (["--head-proportion", "2,x"], "'x' is not a number"),
+        (["--head-proportion", "2,2"], "a value repeats"),
         (["--marks-radius", "0.1"], "--marks-radius applies to --marks-pp"),
         (["--marks-box", "1,2,3"], "expected 6 comma-separated numbers"),
         (["--marks-color", "reddish"], "not #rrggbb or R,G,B"),
         (["--target-faces", "100", "--proxy", "on"], "exclude each other"),
-        (["--stretch-factor", "0,11"], "stretch_factor = 11"),
+        (["--marks-tolerance", "3"], "--marks-tolerance applies to --marks-color"),
+        (["--skeleton"], "--skeleton: expected one argument"),
     ],
 )
 def test_usage_errors_exit_2_and_say_why(
@@ -116,6 +117,27 @@ def test_usage_errors_exit_2_and_say_why(
     assert run.returncode == 2
     assert words in run.stderr
     assert not (tmp_path / "x.ply").exists()
+
+
+def test_a_value_the_filter_refuses_fails_that_conversion_with_its_message(
+    hero: Path, tmp_path: Path
+) -> None:
+    run = sdstylize_cli(hero, "-o", tmp_path / "x.ply", "--head-proportion", "7")
+    assert run.returncode == 1
+    assert "head_proportion = 7 is outside its range [1.5, 5]" in run.stdout
+    report = json.loads((tmp_path / "x.report.json").read_text())
+    assert report["status"] == "failed" and "outside its range" in report["error"]
+    assert not (tmp_path / "x.ply").exists()
+    # In a sweep only the refused variant fails; the others are written.
+    sweep = sdstylize_cli(
+        hero, "-o", tmp_path / "s.ply", "--stretch-factor", "0,11", "--no-pictures"
+    )
+    assert sweep.returncode == 1
+    assert "stretch_factor = 11 is outside its range [0, 10]" in sweep.stdout
+    assert (tmp_path / "s.stretch_factor-0.ply").is_file()
+    assert not (tmp_path / "s.stretch_factor-11.ply").exists()
+    summary = (tmp_path / "s.summary.csv").read_text().splitlines()
+    assert len(summary) == 3 and ",failed," in summary[2]
 
 
 def test_the_input_is_never_overwritten(hero: Path) -> None:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -37,7 +37,8 @@ ProxyChoice = Literal["auto", "on", "off"]
 
 
 class FilterError(RuntimeError):
-    """The SD filter refused the input; the message is the filter's (it names the fix)."""
+    """The SD filter refused the input (a parameter out of its range, a bad skeleton file, a
+    skeleton that does not fit the mesh...); the message is the filter's (it names the fix)."""
 
 
 @dataclass
@@ -120,12 +121,8 @@ class Prepared:
         start = time.perf_counter()
         parameters = (parameters or Parameters()).with_values(**changes)
         template = parameters.template or self.skeleton.template
-        if template != self.skeleton.template:
-            raise ParameterError(
-                f"template is {template} but the skeleton file {self.skeleton.path} is a "
-                f"{self.skeleton.template} skeleton; set template to {self.skeleton.template} "
-                "(or leave it unset to take the file's)"
-            )
+        # The filter checks this too, but cannot see it: copying the mesh into a MeshSet
+        # (below) gives it a vertex quality of zeros.
         if parameters.use_quality_as_importance and not self.attributes["vertex_quality"]:
             raise ParameterError(
                 "use_quality_as_importance needs per-vertex quality, and the mesh has none: "
@@ -135,12 +132,10 @@ class Prepared:
         meshes.add_mesh(self._solve_mesh(parameters.use_quality_as_importance))
         _marks.select(meshes, self.solve_marked)
         kwargs = parameters.filter_kwargs(str(self.skeleton.path), template)
+        origin = None if parameters.template else self.skeleton.path
         solve_start = time.perf_counter()
-        try:
+        with meshio.quarantine(meshes, lambda e: _filter_error(e, template, origin)):
             values = meshes.apply_filter(FILTER, **kwargs)
-        except pymeshlab.PyMeshLabException as error:
-            meshio.pymeshlab_state.tainted = True
-            raise FilterError(_filter_message(error)) from None
         timings = {"filter": time.perf_counter() - solve_start}
         if self.proxy is not None:
             transfer_start = time.perf_counter()
@@ -171,12 +166,12 @@ class Prepared:
     def _report(
         self,
         parameters: Parameters,
-        template: str,
+        template: str | None,
         values: dict[str, Any],
         output: pymeshlab.Mesh,
     ) -> Report:
-        up, _ = self.skeleton.axes()
         source = self.input_mesh
+        # The filter measures the mesh it solves: the proxy's input and output in proxy mode.
         measured_on = {"direct": "output", "decimated": "output", "proxy": "proxy"}[self.mode]
         return Report(
             input=None if self.path is None else str(self.path),
@@ -207,18 +202,8 @@ class Prepared:
             },
             measured={
                 "ratios_measured_on": measured_on,
-                "input": Measured.of(
-                    source.vertex_matrix(),
-                    up,
-                    values["input_measured_head_proportion"],
-                    values["input_measured_body_width_proportion"],
-                ).__dict__,
-                "output": Measured.of(
-                    output.vertex_matrix(),
-                    up,
-                    values["measured_head_proportion"],
-                    values["measured_body_width_proportion"],
-                ).__dict__,
+                "input": asdict(Measured.from_filter(values, "input_measured_")),
+                "output": asdict(Measured.from_filter(values, "measured_")),
                 "input_skeleton": {
                     name: float(values[f"input_{name}"])
                     for name in (
@@ -281,7 +266,6 @@ def prepare(
         attributes = meshio.attributes_of(meshset.current_mesh())
     timings["load"] = time.perf_counter() - start
     skeleton_file = find_skeleton(path, skeleton, tuple(Path(d) for d in skeleton_dirs))
-    skeleton_file.check_fits(meshset.current_mesh().vertex_matrix())
 
     mark_start = time.perf_counter()
     mesh = meshset.current_mesh()
@@ -349,8 +333,9 @@ def stylize(
     given. `params` are the filter's parameters by keyword (see sdstylize.Parameters), on top
     of `parameters`. Returns the output mesh and the report.
 
-    Raises ParameterError, SkeletonError, MarksError, MeshIOError or FilterError, each with a
-    message that names the problem and the fix.
+    Raises ParameterError, SkeletonError (no skeleton file found), MarksError, MeshIOError or
+    FilterError (the filter's refusal: a parameter out of range, a bad skeleton...), each with
+    a message that names the problem and the fix.
     """
     start = time.perf_counter()
     chosen = (parameters or Parameters()).with_values(**params)
@@ -391,8 +376,13 @@ def _carry_marks(
     return marked[nearest]
 
 
-def _filter_message(error: pymeshlab.PyMeshLabException) -> str:
-    """The filter's own message, without pymeshlab's "Failed to apply filter" preamble."""
-    text = " ".join(str(error).split())
+def _filter_error(refusal: BaseException, template: str | None, origin: Path | None) -> FilterError:
+    """The filter's own message, without pymeshlab's "Failed to apply filter" preamble; a
+    template the filter does not have (pymeshlab refuses it before the filter runs) is said to
+    come from the parameters, or from the skeleton file `origin`."""
+    message = meshio.one_line(refusal)
+    if isinstance(refusal, pymeshlab.InvalidEnumException):
+        where = "template" if origin is None else f"the skeleton file {origin}: template"
+        return FilterError(f"{where} {template!r} is not one of the filter's ({message})")
     marker = "Details: "
-    return text.split(marker, 1)[1] if marker in text else text
+    return FilterError(message.split(marker, 1)[1] if marker in message else message)

@@ -9,9 +9,11 @@ skips the meshes whose reports say they are done with the same input, skeleton a
 settings (the report's `key`).
 
 Local workers are spawned processes (a fresh pymeshlab each, no state forked from the
-parent). If one dies (a crash, or killed), the pool breaks: the meshes it was running are
-retried one at a time in a fresh process each, so that a mesh that kills its worker is
-reported as failed and costs the batch nothing else.
+parent), which isolate the batch from real crashes: a worker that dies (a crash, or killed)
+costs the mesh it was converting one retry on a fresh worker, and a mesh that kills two
+workers is reported as failed and costs the batch nothing else. A mesh the filter refuses
+is only a failed report: the worker goes on with the next mesh (pymeshlab's exceptions are
+quarantined, see sdstylize.meshio).
 
 On a Dask cluster (`--scheduler ADDRESS`), the workers must see the input and output
 folders at the same paths (a shared file system); the batch checks that first.
@@ -19,7 +21,6 @@ folders at the same paths (a shared file system); the batch checks that first.
 
 from __future__ import annotations
 
-import concurrent.futures
 import hashlib
 import json
 import multiprocessing
@@ -28,7 +29,6 @@ import os
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -97,7 +97,7 @@ class Job:
         try:
             skeleton = find_skeleton(self.input, self.skeleton, self.skeleton_dirs)
             digest.update(meshio.file_digest(skeleton.path).encode())
-        except SkeletonError:
+        except (SkeletonError, OSError):  # none found, or unreadable: the conversion says so
             digest.update(b"no skeleton")
         return digest.hexdigest()
 
@@ -122,9 +122,7 @@ def convert(job: Job, key: str | None = None) -> list[dict[str, Any]]:
             skeleton_dirs=job.skeleton_dirs,
         )
     except Exception as error:
-        report = _failed(job, None, error, key)
-        report.write(job.report_path(sweep.Variant()))
-        return [report.as_dict()]
+        return _job_failed(job, key, _reason(error))
     reports, results = [], []
     for variant in variants:
         try:
@@ -137,7 +135,7 @@ def convert(job: Job, key: str | None = None) -> list[dict[str, Any]]:
             results.append(result)
             report = result.report
         except Exception as error:
-            report = _failed(job, variant, error, key)
+            report = _failed(job, variant, _reason(error), key)
         report.timings["total"] = time.perf_counter() - start  # since the mesh's job began
         report.write(job.report_path(variant))
         reports.append(report.as_dict())
@@ -146,14 +144,21 @@ def convert(job: Job, key: str | None = None) -> list[dict[str, Any]]:
     return reports
 
 
-def _failed(job: Job, variant: sweep.Variant | None, error: BaseException, key: str) -> Report:
+def _failed(job: Job, variant: sweep.Variant | None, reason: str, key: str) -> Report:
     return Report(
         input=str(job.input),
         status="failed",
-        error=_reason(error),
+        error=reason,
         variant=(variant.label or None) if variant else None,
         key=key,
     )
+
+
+def _job_failed(job: Job, key: str, reason: str) -> list[dict[str, Any]]:
+    """The reports of a job that failed as a whole: one, written where the mesh's goes."""
+    report = _failed(job, None, reason, key)
+    report.write(job.report_path(sweep.Variant()))
+    return [report.as_dict()]
 
 
 def _reason(error: BaseException) -> str:
@@ -304,10 +309,8 @@ def _run_local(
 ) -> None:
     """Run the jobs on `workers` spawned processes, one job at a time each.
 
-    pymeshlab 2025.7 corrupts its process's heap when a filter raises (the next call may
-    crash, or worse): a worker whose job raised one reports and exits, and a fresh one takes
-    its place. A worker that dies mid-job (a crash, or killed) costs that job one retry on a
-    fresh worker; a job that kills two workers is reported as failed.
+    A worker that dies mid-job (a crash, or killed) costs that job one retry on a fresh
+    worker; a job that kills two workers is reported as failed.
     """
     context = multiprocessing.get_context("spawn")
     queue = list(jobs)
@@ -346,7 +349,7 @@ def _run_local(
                     continue
                 process, pipe, job = running[sentinel]
                 try:
-                    reports, tainted = pipe.recv()
+                    reports = pipe.recv()
                 except (EOFError, ConnectionError):  # the worker died mid-job
                     del running[sentinel]
                     process.join()
@@ -355,21 +358,13 @@ def _run_local(
                         if deaths[job.input] < 2:
                             queue.insert(0, job)
                         else:
-                            finished(job, [_died(job, keys[job.input], process.exitcode)])
+                            finished(job, _died(job, keys[job.input], process.exitcode))
                     if queue:
                         start()
                         assign(next(reversed(running)))
                     continue
                 finished(job, reports)  # type: ignore[arg-type]
-                if tainted:
-                    pipe.send(None)
-                    process.join()
-                    del running[sentinel]
-                    if queue:
-                        start()
-                        assign(next(reversed(running)))
-                else:
-                    assign(sentinel)
+                assign(sentinel)
     finally:
         for process, _, _ in running.values():
             process.kill()
@@ -377,39 +372,20 @@ def _run_local(
 
 
 def _worker(pipe: Any) -> None:
-    """A local worker: convert the jobs it is sent until told to stop, or until a pymeshlab
-    exception has made its process unsafe."""
+    """A local worker: convert the jobs it is sent until told to stop."""
     while (message := pipe.recv()) is not None:
         job, key = message
-        reports = convert(job, key)
-        pipe.send((reports, meshio.pymeshlab_state.tainted))
-        if meshio.pymeshlab_state.tainted:
-            pipe.recv()
-            return
+        pipe.send(convert(job, key))
 
 
-def _died(job: Job, key: str, exitcode: int | None) -> dict[str, Any]:
+def _died(job: Job, key: str, exitcode: int | None) -> list[dict[str, Any]]:
     how = f"signal {-exitcode}" if exitcode is not None and exitcode < 0 else f"exit {exitcode}"
-    report = Report(
-        input=str(job.input),
-        status="failed",
-        error=f"the worker process died ({how}) twice while converting this mesh: a crash in "
-        "the filter, or it was killed; try it alone with `sdstylize IN -o OUT`",
-        key=key,
+    return _job_failed(
+        job,
+        key,
+        f"the worker process died ({how}) twice while converting this mesh: a crash in the "
+        "filter, or it was killed; try it alone with `sdstylize IN -o OUT`",
     )
-    report.write(job.report_path(sweep.Variant()))
-    return report.as_dict()
-
-
-def convert_isolated(job: Job, key: str) -> list[dict[str, Any]]:
-    """`convert` in a fresh process of its own (what a Dask task runs): a crash or a
-    corrupted heap stays in that process, and the reports come back either way."""
-    context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as pool:
-        try:
-            return pool.submit(convert, job, key).result()
-        except BrokenProcessPool:
-            return [_died(job, key, None)]
 
 
 def _run_dask(
@@ -428,14 +404,9 @@ def _run_dask(
             try:
                 reports = future.result()
             except Exception as error:  # the task died on its worker
-                report = Report(
-                    input=str(job.input),
-                    status="failed",
-                    error=f"the Dask task failed: {_reason(error)}",
-                    key=keys[job.input],
+                reports = _job_failed(
+                    job, keys[job.input], f"the Dask task failed: {_reason(error)}"
                 )
-                report.write(job.report_path(sweep.Variant()))
-                reports = [report.as_dict()]
             finished(job, reports)
 
 

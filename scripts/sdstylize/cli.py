@@ -26,25 +26,11 @@ from .marks import (
     PickedPointsMarks,
     SphereMarks,
 )
-from .params import RANGES, TEMPLATES, ParameterError, Parameters
+from .params import ParameterError, Parameters
 from .proxy import AUTO_VERTICES, DEFAULT_FACES
 from .report import Report, summary_csv
 
 _COMMANDS = ("batch", "run-mlx")
-_PARAMETER_HELP = {
-    "head_proportion": "height / head length, in [1.5, 5] (default 2.5; lower: bigger head)",
-    "body_to_feet_proportion": "body / leg length, in [0.3, 5], or 0 to keep the input's "
-    "(default 0)",
-    "body_width_proportion": "body (torso) width / head length, in [0.2, 1] (default 0.8)",
-    "stretch_factor": "lengthen the marked part along its bone, in [0, 10] (default 0)",
-    "enlarge_factor": "push the marked faces away from their bone, in [0, 10] (default 0)",
-    "head_radius": "head sphere radius in mesh units; 0 fits it (default 0)",
-    "w_proportion": "weight of the body proportion term, > 0 (default 1)",
-    "w_head_sphere": "weight of the round-head term, >= 0 (default 0.3)",
-    "w_limb_capsule": "weight of the capsule-limbs term, >= 0 (default 0.2)",
-    "w_smooth": "weight of detail smoothing, >= 0 (default 10)",
-    "w_signature": "weight of the signature emphasis, >= 0 (default 1)",
-}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -137,24 +123,25 @@ def _batch_parser() -> argparse.ArgumentParser:
 
 def _add_common(parser: argparse.ArgumentParser) -> None:
     params = parser.add_argument_group(
-        "filter parameters (the filter's keywords; a comma-separated list is a sweep)"
+        "filter parameters (the filter's keywords; a comma-separated list is a sweep; the "
+        "filter refuses a value outside its range and says which)"
     )
-    for name in RANGES:
+    for name in Parameters.float_names():
         params.add_argument(
             f"--{name.replace('_', '-')}",
             dest=name,
             metavar="VALUES",
-            help=_PARAMETER_HELP[name],
+            help=Parameters.help(name).replace("%", "%%"),
         )
     params.add_argument(
         "--template",
-        choices=TEMPLATES,
-        help="the skeleton template (default: the skeleton file's)",
+        metavar="NAME",
+        help="the skeleton template, by the filter's name for it (default: the skeleton file's)",
     )
     params.add_argument(
         "--use-quality-as-importance",
         action="store_true",
-        help="per-vertex quality weights the smoothing: 0 keeps a detail, 1 smooths it",
+        help=Parameters.help("use_quality_as_importance"),
     )
     marks = parser.add_argument_group(
         "signature marks (the faces stretch/enlarge act on; several sources are united)"
@@ -240,7 +227,7 @@ def _settings(
     try:
         base: dict[str, object] = {}
         grid: dict[str, list[float]] = {}
-        for name in RANGES:
+        for name in Parameters.float_names():
             text = getattr(args, name)
             if text is None:
                 continue
@@ -253,8 +240,6 @@ def _settings(
             base["template"] = args.template
         base["use_quality_as_importance"] = args.use_quality_as_importance
         parameters = Parameters(**base)  # type: ignore[arg-type]
-        for variant in sweep.expand(grid):
-            parameters.with_values(**variant.values)
         return parameters, grid, _marks(args, parser)
     except (ParameterError, MarksError) as error:
         parser.error(str(error))

@@ -38,7 +38,7 @@ import pymeshlab
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from . import geometry
+from . import geometry, meshio
 
 ATTRIBUTE = "sdstylize_mark"
 """The custom per-face attribute that carries the marks into MeshLab's selection."""
@@ -355,8 +355,11 @@ def select(meshes: pymeshlab.MeshSet, marked: NDArray[np.bool_]) -> None:
     mesh = meshes.current_mesh()
     if marked.shape != (mesh.face_number(),):
         raise MarksError(f"{len(marked)} marks for a mesh of {mesh.face_number()} faces")
-    if not marked.any():
-        meshes.set_selection_none()
-        return
-    mesh.add_face_custom_scalar_attribute(marked.astype(np.float64), ATTRIBUTE)
-    meshes.compute_selection_by_condition_per_face(condselect=f"{ATTRIBUTE} > 0.5")
+    with meshio.quarantine(
+        meshes, lambda e: MarksError(f"cannot select the marks: {meshio.one_line(e)}")
+    ):
+        if not marked.any():
+            meshes.set_selection_none()
+            return
+        mesh.add_face_custom_scalar_attribute(marked.astype(np.float64), ATTRIBUTE)
+        meshes.compute_selection_by_condition_per_face(condselect=f"{ATTRIBUTE} > 0.5")

@@ -8,6 +8,12 @@ file is there are they renamed into place, the mesh file last: a reader (or a --
 sees the mesh file sees a finished one. An interrupted write leaves at most a hidden
 ``.sdstylize-tmp-PID-*`` folder, which `remove_stale_temporaries` deletes once its process is
 gone.
+
+Every pymeshlab call that can raise runs inside `quarantine`. pymeshlab 2025.7 crashes the
+process when a MeshSet whose last filter raised is destroyed (PyMeshLab issue #399): the
+quarantine keeps such a set alive for the rest of the process, which is enough (so does a
+later successful filter on it), and turns pymeshlab's exception into the layer's own error
+with pymeshlab's (or the filter's) message.
 """
 
 from __future__ import annotations
@@ -16,9 +22,8 @@ import hashlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 
 import pymeshlab
@@ -60,37 +65,50 @@ class MeshIOError(RuntimeError):
     """A mesh could not be read or written; the message names the file and the reason."""
 
 
-@dataclass
-class PymeshlabState:
-    tainted: bool = False
-    """Whether pymeshlab raised an exception in this process. pymeshlab 2025.7 corrupts the
-    process's heap when one of its calls raises (a later call crashes, or may compute
-    garbage), so batch workers exit once this is set. Everything that can be checked in
-    Python is checked before pymeshlab sees it, to keep this rare."""
+PYMESHLAB_ERRORS: tuple[type[BaseException], ...] = (
+    pymeshlab.PyMeshLabException,
+    pymeshlab.InvalidEnumException,  # an enum value the filter does not have (not a subclass)
+    IndexError,  # "map::at": a texture pymeshlab has the name but no image of
+)
+"""The exceptions by which pymeshlab (and a filter through it) refuses a call."""
+QUARANTINED: list[pymeshlab.MeshSet] = []
+"""The MeshSets a pymeshlab call raised on, kept alive until the process ends."""
 
 
-pymeshlab_state = PymeshlabState()
+@contextmanager
+def quarantine(
+    meshes: pymeshlab.MeshSet, error: Callable[[BaseException], Exception] | None = None
+) -> Iterator[pymeshlab.MeshSet]:
+    """Run pymeshlab calls on `meshes`; if one raises, keep `meshes` alive for good.
+
+    Destroying a MeshSet whose last filter raised crashes pymeshlab 2025.7 (PyMeshLab issue
+    #399), so a set that saw an exception is never destroyed. Keeping a set costs its memory
+    until the process ends; failures are rare. With `error`, pymeshlab's refusals (see
+    `PYMESHLAB_ERRORS`) are raised as ``error(refusal)`` (`one_line` gives its message); any
+    other exception goes on unchanged (the set is kept all the same).
+    """
+    try:
+        yield meshes
+    except BaseException as raised:
+        QUARANTINED.append(meshes)
+        if error is not None and isinstance(raised, PYMESHLAB_ERRORS):
+            raise error(raised) from None
+        raise
 
 
 def load_mesh(path: str | os.PathLike[str]) -> pymeshlab.MeshSet:
     """A MeshSet holding the mesh of `path` as its current mesh (vertices, faces, colours,
     texture coordinates and textures, as pymeshlab reads them)."""
     path = Path(path)
-    if not path.is_file():
-        raise MeshIOError(f"{path} does not exist")
     if path.suffix.lower() not in READ_SUFFIXES:
         raise MeshIOError(
             f"{path}: pymeshlab reads no mesh format with suffix {path.suffix!r}; use one of "
             f"{', '.join(sorted(READ_SUFFIXES))}"
         )
-    meshes = pymeshlab.MeshSet()
-    try:
+    with quarantine(
+        pymeshlab.MeshSet(), lambda e: MeshIOError(f"cannot read {path}: {one_line(e)}")
+    ) as meshes:
         meshes.load_new_mesh(str(path))
-    except pymeshlab.PyMeshLabException as error:
-        pymeshlab_state.tainted = True
-        raise MeshIOError(f"cannot read {path}: {_one_line(error)}") from None
-    if meshes.current_mesh().face_number() == 0:
-        raise MeshIOError(f"{path} has no faces: the SD filter needs a triangle mesh")
     return meshes
 
 
@@ -142,16 +160,12 @@ def save_mesh(
         }
     with staging(target.parent) as folder:
         staged = folder / target.name
-        try:
+        with quarantine(meshes, lambda e: MeshIOError(f"cannot write {target}: {one_line(e)}")):
             meshes.save_current_mesh(str(staged), save_textures=textures is None, **switches)
             for name, image in (textures or {}).items():
                 texture = folder / _relative(name)
                 texture.parent.mkdir(parents=True, exist_ok=True)
                 image.save(str(texture))
-        except (pymeshlab.PyMeshLabException, IndexError) as error:
-            # IndexError: pymeshlab's "map::at" for a texture it has the name but no image of.
-            pymeshlab_state.tainted = True
-            raise MeshIOError(f"cannot write {target}: {_one_line(error)}") from None
         return publish(folder, target.name)
 
 
@@ -253,5 +267,6 @@ def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
     return a.resolve() == b.resolve()
 
 
-def _one_line(error: BaseException) -> str:
+def one_line(error: BaseException) -> str:
+    """An exception's message on one line (pymeshlab's span several)."""
     return " ".join(str(error).split())

@@ -13,8 +13,6 @@ import os
 import time
 from pathlib import Path
 
-import pymeshlab
-
 from . import load, meshio
 
 
@@ -36,30 +34,23 @@ def run_script(
     meshio.check_writable_suffix(out)
     if meshio.same_file(source, out):
         raise meshio.MeshIOError(f"refusing to overwrite the input {out}: choose another path")
-    if not script.is_file():
+    if not script.is_file():  # pymeshlab only prints "Failure in opening Script" and goes on
         raise ScriptError(f"filter script {script} does not exist")
     load()
     start = time.perf_counter()
     meshes = meshio.load_mesh(source)
     attributes = meshio.attributes_of(meshes.current_mesh())
     timings = {"load": time.perf_counter() - start}
-    try:
+    with meshio.quarantine(
+        meshes,
+        lambda e: ScriptError(f"cannot read the filter script {script}: {meshio.one_line(e)}"),
+    ):
         meshes.load_filter_script(str(script))
-    except pymeshlab.PyMeshLabException as error:
-        meshio.pymeshlab_state.tainted = True
-        raise ScriptError(f"cannot read the filter script {script}: {_text(error)}") from None
     apply_start = time.perf_counter()
-    try:
+    with meshio.quarantine(meshes, lambda e: ScriptError(f"{script}: {meshio.one_line(e)}")):
         meshes.apply_filter_script()
-    except pymeshlab.PyMeshLabException as error:
-        meshio.pymeshlab_state.tainted = True
-        raise ScriptError(f"{script}: {_text(error)}") from None
     timings["script"] = time.perf_counter() - apply_start
     save_start = time.perf_counter()
     written = meshio.save_mesh(meshes, out, attributes)
     timings["save"] = time.perf_counter() - save_start
     return written, timings
-
-
-def _text(error: BaseException) -> str:
-    return " ".join(str(error).split())

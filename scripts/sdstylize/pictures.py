@@ -1,8 +1,8 @@
 """The pictures of a conversion, drawn by sdstylize.render: before/after, sweep and batch sheets.
 
-The camera axes come from the skeleton (`SkeletonFile.view_axes`), so a "front" picture shows
-the character's face whichever way its model was authored. Bipeds are shown from the front
-in sweeps, quadrupeds from the side, the views in which their proportions read best.
+The camera axes come from the skeleton (`view_axes`), so a "front" picture shows the
+character's face whichever way its model was authored. Bipeds are shown from the front in
+sweeps, quadrupeds from the side, the views in which their proportions read best.
 """
 
 from __future__ import annotations
@@ -26,6 +26,38 @@ _SHEET_CELL = (256, 256)
 # A picture of a few hundred pixels shows no more with more faces than this; bigger meshes
 # are drawn through a clustered copy (software rendering of 2M faces takes 4 s a view).
 _DRAWN_FACES = 200_000
+
+
+def view_axes(skeleton: SkeletonFile) -> tuple[str, str]:
+    """The renderer's (up, front) axis names: the body's axes snapped to +-X/Y/Z.
+
+    The filter measures along the body's axes but does not report them, so the camera takes
+    them from the joints as the filter's body_axes does (plugin/core/src/measure.cpp): up from
+    the feet to the top of the body, lateral from the right shoulder (and hip) to the left.
+    The character faces lateral x up, so a "front" view shows its face whichever way the model
+    was authored (the armadillo faces -Z, the procedural characters +Z). This is the layer's
+    only use of joint names; it orients pictures and measures nothing.
+    """
+    j = skeleton.joints()
+    if skeleton.template == "quadruped":
+        paws = ("l_front_paw", "r_front_paw", "l_hind_paw", "r_hind_paw")
+        feet = np.mean([j[name] for name in paws], axis=0)
+        top = 0.5 * (j["pelvis"] + j["chest"])
+        lateral = j["l_shoulder"] - j["r_shoulder"] + j["l_hip"] - j["r_hip"]
+    else:
+        feet = 0.5 * (j["l_ankle"] + j["r_ankle"])
+        top = j["head_top"]
+        lateral = j["l_shoulder"] - j["r_shoulder"]
+    up = top - feet
+    up_name = _snap(up)
+    front = np.cross(lateral, up)
+    front["XYZ".index(up_name[1])] = 0.0  # the front is never the up axis
+    return up_name, _snap(front)
+
+
+def _snap(vector: NDArray[np.float64]) -> str:
+    k = int(np.argmax(np.abs(vector)))
+    return ("+" if vector[k] >= 0 else "-") + "XYZ"[k]
 
 
 def _drawable(
@@ -54,7 +86,7 @@ def before_after(
     head keeps its size), and at a shared scale its body would be a few pixels tall. The
     report has the actual sizes. `colors` are optional per-vertex RGB for each mesh.
     """
-    up, front = skeleton.view_axes()
+    up, front = view_axes(skeleton)
     cells, labels = [], []
     for name, mesh, rgb in zip(("before", "after"), (before, after), colors, strict=True):
         vertices, faces, drawn_rgb = _drawable(mesh, rgb)
@@ -90,7 +122,7 @@ def sweep_sheet(
 ) -> Path:
     """One picture per variant, all fitted to one frame so that their sizes compare (as in
     the paper's Fig. 8 and 9); `reference` (the input), if given, comes first, fitted alone."""
-    up, front = skeleton.view_axes()
+    up, front = view_axes(skeleton)
     view = sweep_view(skeleton)
     drawn = [_drawable(mesh, None)[:2] for mesh in meshes]
     frame = np.vstack([v for v, _ in drawn])

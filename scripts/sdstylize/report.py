@@ -1,9 +1,10 @@
 """The report of one conversion (JSON), and the summary of a batch (CSV).
 
 A report says what was asked (the parameters, and the float32 values the filter received),
-what the filter reached (the proportions of the target skeleton), what came out (the
-proportions measured on the output mesh: height, head height, body width), and how long
-each step took. Batch mode writes one per mesh and a CSV row per mesh from the same data.
+what the filter reached (the proportions of the target skeleton), what came out (what the
+filter measured on its input and output meshes: height, head height, body width and their
+ratios), and how long each step took. Batch mode writes one per mesh and a CSV row per mesh
+from the same data.
 """
 
 from __future__ import annotations
@@ -12,12 +13,11 @@ import csv
 import io
 import json
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .meshio import write_bytes_atomic
 from .params import Parameters
@@ -29,10 +29,11 @@ Mode = Literal["direct", "decimated", "proxy"]
 
 @dataclass(frozen=True)
 class Measured:
-    """Proportions measured on a mesh along the body's axes (the filter's definitions).
+    """What the filter measured on a mesh along the body's axes (its definitions).
 
     `height` is the mesh's extent along the up axis, `head_height` that of the head (the
-    vertices bound to the head bone), `body_width` the torso's extent from right to left.
+    vertices bound to the head bone), `body_width` the torso's extent from right to left;
+    the proportions are height / head height and body width / head height.
     """
 
     height: float
@@ -42,24 +43,10 @@ class Measured:
     body_width_proportion: float
 
     @classmethod
-    def of(
-        cls,
-        vertices: NDArray[np.float64],
-        up: NDArray[np.float64],
-        head_proportion: float,
-        body_width_proportion: float,
-    ) -> Measured:
-        """From the mesh's height along `up` and the filter's measured ratios.
-
-        The filter measures the ratios with its binding of vertices to bones, which Python
-        does not have; the absolute head height and body width follow from them and the
-        height measured here.
-        """
-        height = float(np.ptp(vertices @ up))
-        head = height / head_proportion
-        return cls(
-            height, head, body_width_proportion * head, head_proportion, body_width_proportion
-        )
+    def from_filter(cls, values: dict[str, Any], prefix: str) -> Measured:
+        """From the filter's report: `prefix` "measured_" for its output, "input_measured_"
+        for its input."""
+        return cls(**{f.name: float(values[prefix + f.name]) for f in fields(cls)})
 
 
 @dataclass

@@ -60,8 +60,8 @@ def parse_values(name: str, text: str) -> list[float]:
 
 
 def expand(grid: Mapping[str, Sequence[float]]) -> list[Variant]:
-    """Every combination of the listed values, the last parameter varying fastest. Each
-    combination is checked against the parameters' ranges before anything runs."""
+    """Every combination of the listed values, the last parameter varying fastest. (The
+    filter checks each value's range when it runs: a refused variant fails alone.)"""
     unknown = sorted(set(grid) - set(Parameters.float_names()))
     if unknown:
         raise ParameterError(
@@ -69,13 +69,10 @@ def expand(grid: Mapping[str, Sequence[float]]) -> list[Variant]:
             f"({', '.join(Parameters.float_names())})"
         )
     names = [n for n in grid if len(grid[n]) > 0]
-    variants = [
+    return [
         Variant(dict(zip(names, combination, strict=True)))
         for combination in itertools.product(*(grid[n] for n in names))
     ]
-    for variant in variants:
-        Parameters(**variant.values)
-    return variants
 
 
 def sweep_columns(grid: Mapping[str, Sequence[float]]) -> int:
