@@ -27,6 +27,7 @@ set_target_properties(SuiteSparse::CHOLMOD PROPERTIES
 set(SDSTYLIZE_WARNINGS -Wall -Wextra)
 
 add_subdirectory(core)
+add_subdirectory(tools)
 if(SDSTYLIZE_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -1,6 +1,13 @@
 add_library(sdstylize_core STATIC
   src/bone_heat.cpp
   src/bvh.cpp
+  src/embedding.cpp
+  src/embedding_field.cpp
+  src/embedding_medial.cpp
+  src/embedding_mesh.cpp
+  src/embedding_orientation.cpp
+  src/embedding_placement.cpp
+  src/embedding_search.cpp
   src/energy_terms.cpp
   src/laplacian.cpp
   src/measure.cpp

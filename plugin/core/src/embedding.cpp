@@ -1,0 +1,180 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// embed_skeleton: the pipeline of Baran and Popovic (Sec. 3) with semantic joint placement.
+#include "sdstylize/embedding.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace sds {
+namespace {
+
+/// Components smaller than this fraction of the mesh's bounding box are floating details.
+constexpr double kMinComponentFraction = 0.05;
+/// A mirror plane that maps this fraction of the surface onto itself is the character's own:
+/// the left/right axis. Above the second threshold the mesh counts as symmetric and the
+/// joints are made exact mirror images.
+constexpr double kMirrorAxisScore = 0.75;
+constexpr double kSymmetricScore = 0.97;
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+std::string format(double x) {
+  std::ostringstream s;
+  s.precision(3);
+  s << x;
+  return s.str();
+}
+
+std::vector<const SkeletonTemplate*> templates_to_try(const EmbeddingOptions& options) {
+  if (options.skeleton_template == "auto") return {&biped_template(), &quadruped_template()};
+  const SkeletonTemplate* t = find_template(options.skeleton_template);
+  if (!t || (t->name != "biped" && t->name != "quadruped"))
+    throw Error("unknown skeleton template \"" + options.skeleton_template +
+                "\": use \"auto\", \"biped\" or \"quadruped\"");
+  return {t};
+}
+
+}  // namespace
+
+double field_spacing(const Vertices& V, int voxel_budget) {
+  const Eigen::Vector3d extent = (V.colwise().maxCoeff() - V.colwise().minCoeff()).transpose();
+  // Flat meshes still get a few cells across: no extent below 2% of the diagonal.
+  const Eigen::Vector3d padded = extent.cwiseMax(0.02 * extent.norm());
+  return std::cbrt(padded.prod() / std::max(voxel_budget, 1000));
+}
+
+Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptions& options) {
+  const Clock::time_point start = Clock::now();
+  Embedding result;
+  std::vector<const SkeletonTemplate*> layouts = templates_to_try(options);
+  // Pins name joints: they rule out templates without those joints.
+  for (const auto& [name, at] : options.pinned) {
+    if (!at.allFinite()) throw Error("the hint for joint \"" + name + "\" is not a finite point");
+    layouts.erase(
+        std::remove_if(layouts.begin(), layouts.end(),
+                       [&](const SkeletonTemplate* t) { return t->joint_index(name) < 0; }),
+        layouts.end());
+    if (layouts.empty())
+      throw Error("the hint names joint \"" + name + "\", which the " +
+                  (options.skeleton_template == "auto"
+                       ? std::string("templates do")
+                       : options.skeleton_template + " template does") +
+                  " not have");
+  }
+  const bool up_given = options.up != "auto";
+  const Eigen::Vector3d given_up = up_given ? parse_axis(options.up) : Eigen::Vector3d::Zero();
+  Eigen::Vector3d facing = Eigen::Vector3d::Zero();
+  if (options.facing != "auto") {
+    facing = parse_axis(options.facing);
+    if (up_given && std::abs(facing.dot(given_up)) > 0.5)
+      throw Error("the facing axis " + options.facing + " must be perpendicular to the up axis " +
+                  options.up);
+  }
+  if (options.voxel_budget < 1000 || options.voxel_budget > 100000000)
+    throw Error("the voxel budget must be within [1000, 1e8], not " +
+                std::to_string(options.voxel_budget));
+
+  // Every joint pinned: that is the skeleton.
+  for (const SkeletonTemplate* t : layouts) {
+    bool all = true;
+    for (const std::string& name : t->joint_names) all = all && options.pinned.count(name);
+    if (!all) continue;
+    result.skeleton.layout = t;
+    result.skeleton.joints.resize(t->joint_count(), 3);
+    for (int j = 0; j < t->joint_count(); ++j)
+      result.skeleton.joints.row(j) = options.pinned.at(t->joint_names[j]).transpose();
+    result.up = up_given ? options.up : "";
+    result.facing = options.facing != "auto" ? options.facing : "";
+    result.notes.push_back("every joint of the " + t->name + " template is pinned: no search");
+    result.timings.total = seconds_since(start);
+    return result;
+  }
+
+  Clock::time_point t0 = Clock::now();
+  const PreparedMesh mesh =
+      prepare_mesh(V, F, options.vertex_budget, kMinComponentFraction, &result.notes);
+  result.timings.preprocess = seconds_since(t0);
+
+  t0 = Clock::now();
+  const double spacing = field_spacing(mesh.V, options.voxel_budget);
+  double dropped = 0;
+  const DistanceField field =
+      signed_distance_field(mesh.V, mesh.F, mesh.face_component, spacing, &dropped);
+  if (std::none_of(field.nearest.begin(), field.nearest.end(), [](int s) { return s >= 0; }))
+    throw Error(
+        "the mesh encloses no volume at the grid's resolution (a flat or open surface?): "
+        "a skeleton needs a solid character");
+  if (dropped > 0.001)
+    result.notes.push_back("ignored parts not connected to the main body (" +
+                           format(100 * dropped) + "% of the volume)");
+  result.timings.distance_field = seconds_since(t0);
+
+  t0 = Clock::now();
+  const MedialGraph graph = medial_graph(field);
+  const MirrorPlane mirror = best_mirror_plane(field, mesh.V);
+  result.timings.medial_graph = seconds_since(t0);
+
+  t0 = Clock::now();
+  std::vector<Eigen::Vector3d> ups;
+  if (up_given) {
+    ups.push_back(given_up);
+  } else {
+    for (int a = 0; a < 3; ++a)
+      for (double s : {1.0, -1.0}) {
+        const Eigen::Vector3d u = s * Eigen::Vector3d::Unit(a);
+        // The up axis is not the left/right axis, nor along the facing.
+        if (mirror.score >= kMirrorAxisScore && std::abs(u.dot(mirror.normal)) > 0.5) continue;
+        if (facing.squaredNorm() > 0 && std::abs(u.dot(facing)) > 0.5) continue;
+        ups.push_back(u);
+      }
+  }
+  const MirrorPlane* mirror_hint = mirror.score >= kMirrorAxisScore ? &mirror : nullptr;
+  DiscreteEmbedding best;
+  best.cost = std::numeric_limits<double>::infinity();
+  std::string failures;
+  for (const SkeletonTemplate* t : layouts) {
+    try {
+      DiscreteEmbedding d = discrete_embedding(graph, *t, ups, mesh.V, mirror_hint, options.pinned,
+                                               facing.squaredNorm() > 0 ? &facing : nullptr);
+      result.notes.push_back(t->name + " fit: cost " + format(d.cost) + " with up " +
+                             axis_name(d.up));
+      if (d.cost < best.cost) best = std::move(d);
+    } catch (const Error& e) {
+      if (failures.find(e.what()) == std::string::npos)
+        failures += std::string(failures.empty() ? "" : "; ") + e.what();
+    }
+  }
+  if (!best.layout) throw Error("no skeleton could be embedded: " + failures);
+  result.timings.search = seconds_since(t0);
+
+  t0 = Clock::now();
+  if (facing.squaredNorm() > 0 && std::abs(facing.dot(best.up)) > 0.5)
+    throw Error("the facing axis " + options.facing + " is along the detected up axis " +
+                axis_name(best.up) + ": give the up axis too");
+  result.skeleton =
+      place_joints(field, graph, mesh.V, mesh.F, best, mirror_hint, &facing, &result.notes);
+  if (mirror.score >= kSymmetricScore && std::abs(mirror.normal.dot(best.up)) < 0.5) {
+    result.skeleton = symmetrized(result.skeleton, mirror, options.pinned);
+    result.symmetric = true;
+    result.notes.push_back("the mesh is mirror-symmetric about " + axis_name(mirror.normal) +
+                           " = " + format(mirror.offset) + ": joints made mirror images");
+  }
+  for (const auto& [name, at] : options.pinned)
+    result.skeleton.joints.row(result.skeleton.layout->joint_index(name)) = at.transpose();
+  result.timings.placement = seconds_since(t0);
+
+  result.cost = best.cost;
+  result.cost_terms = best.terms;
+  result.up = axis_name(best.up);
+  result.facing = axis_name(facing);
+  result.timings.total = seconds_since(start);
+  return result;
+}
+
+}  // namespace sds

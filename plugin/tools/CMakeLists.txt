@@ -1,0 +1,3 @@
+add_executable(sdstylize_embed sdstylize_embed.cpp mesh_reader.cpp)
+target_link_libraries(sdstylize_embed PRIVATE sdstylize_core nlohmann_json::nlohmann_json)
+target_compile_options(sdstylize_embed PRIVATE ${SDSTYLIZE_WARNINGS})
