@@ -79,9 +79,16 @@ def test_missing_unreadable_or_invalid_skeleton_files(hero, tmp_path, content, m
     assert np.array_equal(ms.current_mesh().vertex_matrix(), before)
 
 
-def test_no_skeleton_file_is_refused(hero):
-    with pytest.raises(pymeshlab.PyMeshLabException, match="set skeleton_file"):
-        apply(mesh_set(hero))
+def test_an_implausible_embedding_is_refused_with_the_fix(hero):
+    """No skeleton file and a shape no template fits: stop, and say how to help."""
+    ms = mesh_set(hero)
+    ms.create_torus(hradius=1.0, vradius=0.3)
+    before = ms.current_mesh().vertex_matrix().copy()
+    with pytest.raises(pymeshlab.PyMeshLabException) as error:
+        apply(ms)
+    assert "no plausible" in str(error.value)
+    assert "skeleton_hints" in str(error.value)
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), before)
 
 
 @pytest.mark.parametrize(
@@ -108,7 +115,7 @@ def test_invalid_skeletons_are_named(hero, tmp_path, edit, message):
 
 def test_the_template_must_match_the_skeleton(hero):
     ms = mesh_set(hero)
-    with pytest.raises(pymeshlab.PyMeshLabException, match="set template to match it"):
+    with pytest.raises(pymeshlab.PyMeshLabException, match="set template to auto or biped"):
         apply(ms, skeleton_file=str(hero.skeleton), template="quadruped")
 
 

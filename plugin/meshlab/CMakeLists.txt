@@ -16,8 +16,12 @@ set_target_properties(meshlab-common PROPERTIES IMPORTED_LOCATION "${MESHLAB_COM
 add_library(filter_sd_stylization MODULE
   filter_sd_stylization.cpp
   filter_sd_stylization.h
+  inspection_layers.cpp
+  inspection_layers.h
   mesh_conversion.cpp
-  mesh_conversion.h)
+  mesh_conversion.h
+  picked_points.cpp
+  picked_points.h)
 # No RPATH: the plugin is loaded into a process (pymeshlab, MeshLab) that already holds
 # libmeshlab-common.so and its Qt.
 set_target_properties(filter_sd_stylization PROPERTIES

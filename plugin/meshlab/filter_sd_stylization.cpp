@@ -1,9 +1,16 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "filter_sd_stylization.h"
 
+#include "inspection_layers.h"
 #include "mesh_conversion.h"
+#include "picked_points.h"
 
+#include <sdstylize/embedding.h>
 #include <sdstylize/stylizer.h>
+
+#include <QDir>
+#include <QFileInfo>
+#include <QSaveFile>
 
 #include <QApplication>
 
@@ -12,7 +19,23 @@
 
 namespace {
 
-const QStringList kTemplates = {"biped", "quadruped"};
+const QStringList kTemplates = {"auto", "biped", "quadruped"};
+const QStringList kAxes = {"auto", "+X", "-X", "+Y", "-Y", "+Z", "-Z"};
+
+QString enum_value(const RichParameterList& par, const QString& name, const QStringList& values) {
+  const int index = par.getEnum(name);
+  return index >= 0 && index < values.size() ? values[index] : values[0];
+}
+
+/// Writes `text` to `path` atomically (a temporary file renamed into place).
+void save_text(const QString& path, const std::string& text) {
+  QSaveFile file(path);
+  if (!file.open(QIODevice::WriteOnly) ||
+      file.write(text.data(), static_cast<qint64>(text.size())) !=
+          static_cast<qint64>(text.size()) ||
+      !file.commit())
+    throw sds::Error("cannot write the skeleton to \"" + path.toStdString() + "\"");
+}
 
 QString html_paper() {
   return "<br><br>Shen, Lo, Huang, Chen, <i>SD-style conversion of 3D character models</i> "
@@ -134,11 +157,31 @@ RichParameterList FilterSDStylizationPlugin::initParameterList(const QAction*, c
                           "w_a of Eq. 14: follow the emphasized selection (Eq. 12-13). >= 0."));
   list.addParam(RichFileOpen(
       "skeleton_file", "", QStringList{"*.json"}, "Skeleton file",
-      "JSON file with the character's skeleton: {\"format\": \"sdstylize-skeleton\", "
-      "\"version\": 1, \"template\": \"biped\", \"joints\": {\"pelvis\": [x, y, z], ...}}."));
-  list.addParam(RichEnum("template", 0, kTemplates, "Skeleton template",
-                         "biped (humans, standing) or quadruped (four-legged animals). Must "
-                         "match the skeleton file's template."));
+      "The character's skeleton, JSON: {\"format\": \"sdstylize-skeleton\", \"version\": 1, "
+      "\"template\": \"biped\", \"joints\": {\"pelvis\": [x, y, z], ...}}. Empty: the "
+      "skeleton is embedded automatically."));
+  list.addParam(RichEnum(
+      "template", 0, kTemplates, "Skeleton template",
+      "auto tries both templates and keeps the better fit; biped (humans and humanoids, T-pose, "
+      "A-pose or arms down) or quadruped (standing four-legged animals). With a skeleton file: "
+      "auto, or the file's template."));
+  list.addParam(RichEnum(
+      "up_axis", 0, kAxes, "Up axis",
+      "The axis the character stands along, for the automatic skeleton: auto detects it (and "
+      "the facing); check it in the inspection layers."));
+  list.addParam(RichFileOpen(
+      "skeleton_hints", "", QStringList{"*.pp"}, "Skeleton hints (.pp)",
+      "Optional MeshLab picked-points file (Edit > PickPoints, then save): each point named "
+      "after a template joint (pelvis, head, l_hand, ...) pins that joint and the automatic "
+      "embedding finds the rest; all joints named: that skeleton."));
+  list.addParam(RichBool(
+      "inspection_layers", false, "Add inspection layers",
+      "Add layers showing the input and target skeletons (edge meshes) and the bone weights "
+      "(colours on a copy of the input)."));
+  list.addParam(RichFileSave(
+      "save_skeleton_file", "", "*.json", "Save the skeleton to",
+      "Optional: write the skeleton used (embedded or given) as a skeleton file, to fix by hand "
+      "and reuse as skeleton_file."));
   list.addParam(RichBool(
       "use_quality_as_importance", false, "Vertex quality keeps details",
       "Use per-vertex quality as the smoothing weight w_i of Eq. 10: 0 keeps a detail (paint "
@@ -153,7 +196,7 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::applyFilter(
   // A crash here would take the user's MeshLab session with it: everything becomes an
   // MLException, and the mesh is written only after the whole solve succeeded.
   try {
-    return stylize(parameters, *md.mm(), cb);
+    return stylize(parameters, md, cb);
   } catch (const MLException&) {
     throw;
   } catch (const sds::Error& e) {
@@ -168,8 +211,9 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::applyFilter(
 }
 
 std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichParameterList& par,
-                                                                   MeshModel& mesh,
+                                                                   MeshDocument& md,
                                                                    vcg::CallBackPos* cb) {
+  MeshModel& mesh = *md.mm();
   sds::StylizeParameters p;
   p.proportions.head = par.getFloat("head_proportion");
   p.proportions.body_to_feet = par.getFloat("body_to_feet_proportion");
@@ -188,21 +232,23 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   sds::check_term_weights(setup.weights);
   setup.head_radius = par.getFloat("head_radius");
 
+  // The skeleton comes from its file, or is embedded (then the options say how).
   const QString skeleton_path = par.getOpenFileName("skeleton_file");
-  if (skeleton_path.isEmpty())
-    throw MLException(
-        "SD Stylization: no skeleton: set skeleton_file to the character's "
-        "skeleton (JSON with the template's joint positions)");
-  setup.skeleton = sds::read_skeleton_file(skeleton_path.toStdString());
-  const int template_index = par.getEnum("template");
-  const QString wanted = template_index >= 0 && template_index < kTemplates.size()
-                             ? kTemplates[template_index]
-                             : QString("?");
-  if (QString::fromStdString(setup.skeleton.layout->name) != wanted)
-    throw MLException("SD Stylization: the skeleton file is a " +
-                      QString::fromStdString(setup.skeleton.layout->name) +
-                      " skeleton but template is " + wanted + "; set template to match it");
-
+  const QString hints_path = par.getOpenFileName("skeleton_hints");
+  const QString wanted = enum_value(par, "template", kTemplates);
+  sds::EmbeddingOptions embedding;
+  embedding.skeleton_template = wanted.toStdString();
+  embedding.up = enum_value(par, "up_axis", kAxes).toStdString();
+  if (!skeleton_path.isEmpty()) {
+    setup.skeleton = sds::read_skeleton_file(skeleton_path.toStdString());
+    const QString file_template = QString::fromStdString(setup.skeleton.layout->name);
+    if (wanted != "auto" && file_template != wanted)
+      throw MLException("SD Stylization: the skeleton file is a " + file_template +
+                        " skeleton but template is " + wanted + "; set template to auto or " +
+                        file_template);
+  } else if (!hints_path.isEmpty()) {
+    embedding.pinned = sds::meshlab::read_picked_points(hints_path);
+  }
   sds::meshlab::MeshMatrices mm = sds::meshlab::to_matrices(mesh.cm);
   setup.V = mm.V;
   setup.F = mm.F;
@@ -221,29 +267,73 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   digest.add(setup.F.data(), sizeof(int) * setup.F.size());
   digest.add(setup.marked.data(), setup.marked.size());
   digest.add(setup.smoothing_weight.data(), sizeof(double) * setup.smoothing_weight.size());
-  digest.add(setup.skeleton.joints.data(), sizeof(double) * setup.skeleton.joints.size());
-  digest.add(setup.skeleton.layout->name.data(), setup.skeleton.layout->name.size());
   digest.add_value(setup.weights);
   digest.add_value(setup.head_radius);
+  const bool embed = skeleton_path.isEmpty();
+  if (embed) {
+    for (const std::string& option : {embedding.skeleton_template, embedding.up})
+      digest.add(option.data(), option.size() + 1);
+    for (const auto& [name, at] : embedding.pinned) {
+      digest.add(name.data(), name.size() + 1);
+      digest.add(at.data(), sizeof(double) * 3);
+    }
+  } else {
+    digest.add(setup.skeleton.joints.data(), sizeof(double) * setup.skeleton.joints.size());
+    digest.add(setup.skeleton.layout->name.data(), setup.skeleton.layout->name.size());
+  }
   // MeshLab's progress callback runs the GUI's event loop, so a preview can start another run
   // of this filter inside this one: this run owns its Stylizer (a nested run may replace the
   // cached one), and a re-solve reports no progress at all, so it cannot be re-entered.
   const bool reuse = cached_stylizer_ && cached_setup_ == digest.value();
   if (!reuse) {
     cached_stylizer_.reset();  // free the old factorization before building a new one
+    cached_embedding_.reset();
+    if (embed) {
+      progress(cb, 5, "SD Stylization: embedding the skeleton");
+      auto found =
+          std::make_shared<sds::Embedding>(sds::embed_skeleton(setup.V, setup.F, embedding));
+      if (!found->plausible())
+        throw MLException(
+            QString(
+                "SD Stylization: no plausible %1 skeleton fits this mesh (embedding cost %2, above "
+                "%3): "
+                "give some joints as hints (Edit > PickPoints, points named after the template's "
+                "joints such as pelvis, head, l_hand, r_toe, saved as a .pp file in "
+                "skeleton_hints), "
+                "set template or up_axis, or give a skeleton_file")
+                .arg(QString::fromStdString(found->skeleton.layout->name))
+                .arg(found->cost, 0, 'g', 3)
+                .arg(sds::kImplausibleEmbeddingCost));
+      setup.skeleton = found->skeleton;
+      cached_embedding_ = found;
+    }
     progress(cb, 10, "SD Stylization: bone weights and factorization");
     cached_stylizer_ = std::make_shared<const sds::Stylizer>(std::move(setup));
     cached_setup_ = digest.value();
   }
   const std::shared_ptr<const sds::Stylizer> owner = cached_stylizer_;
+  const std::shared_ptr<const sds::Embedding> embedded = cached_embedding_;
   const sds::Stylizer& stylizer = *owner;
 
   if (!reuse) progress(cb, 80, "SD Stylization: solving");
   const sds::StylizeResult r = stylizer.stylize(p);
   QStringList warnings;
+  if (embedded)
+    for (const std::string& n : embedded->notes) warnings << QString::fromStdString(n);
+  if (!skeleton_path.isEmpty() && !hints_path.isEmpty())
+    warnings << "skeleton_hints are ignored: skeleton_file gives the whole skeleton";
   for (const std::string& w : stylizer.warnings()) warnings << QString::fromStdString(w);
   for (const std::string& w : r.warnings) warnings << QString::fromStdString(w);
   for (const QString& w : warnings) log("SD Stylization: %s", qUtf8Printable(w));
+  const QString save_path = par.getSaveFileName("save_skeleton_file");
+  if (!save_path.isEmpty()) save_text(save_path, sds::skeleton_to_json(stylizer.setup().skeleton));
+  if (par.getBool("inspection_layers")) {
+    sds::meshlab::show_bone_weights(md, mesh.cm, mm, stylizer.rig());
+    sds::meshlab::show_skeleton(md, sds::meshlab::kEmbeddedSkeletonLayer, stylizer.setup().skeleton,
+                                vcg::Color4b(255, 120, 0, 255));
+    sds::meshlab::show_skeleton(md, sds::meshlab::kTargetSkeletonLayer, r.posed,
+                                vcg::Color4b(0, 160, 255, 255));
+  }
   sds::meshlab::write_positions(mesh.cm, mm, r.V);
   if (!reuse) progress(cb, 100, "SD Stylization: done");
 
@@ -280,6 +370,15 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       {"time_assembly", reuse ? 0.0 : r.times.assembly},
       {"time_factor", reuse ? 0.0 : r.times.factor},
       {"time_solve", r.times.solve},
+      {"time_embedding", embedded && !reuse ? embedded->timings.total : 0.0},
+      // The skeleton used: its template as the `template` parameter's index, and whether it
+      // was embedded (with its cost, 0 to about 0.3 on characters) or read from its file.
+      {"skeleton_template", static_cast<int>(kTemplates.indexOf(
+                                QString::fromStdString(stylizer.setup().skeleton.layout->name)))},
+      {"skeleton_embedded", static_cast<bool>(embedded)},
+      {"embedding_cost", embedded ? embedded->cost : 0.0},
+      {"up_axis",
+       embedded ? static_cast<int>(kAxes.indexOf(QString::fromStdString(embedded->up))) : 0},
       // The problems worked around, as numbers (pymeshlab drops strings from the dict).
       {"connected_components", d.component_count},
       {"non_manifold_edges", d.non_manifold_edge_count},

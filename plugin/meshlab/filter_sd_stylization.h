@@ -10,7 +10,8 @@
 
 namespace sds {
 class Stylizer;
-}
+struct Embedding;
+}  // namespace sds
 
 class FilterSDStylizationPlugin : public QObject, public FilterPlugin {
   Q_OBJECT
@@ -39,11 +40,12 @@ class FilterSDStylizationPlugin : public QObject, public FilterPlugin {
                                               vcg::CallBackPos* cb) override;
 
  private:
-  std::map<std::string, QVariant> stylize(const RichParameterList& parameters, MeshModel& mesh,
+  std::map<std::string, QVariant> stylize(const RichParameterList& parameters, MeshDocument& md,
                                           vcg::CallBackPos* cb);
 
   // The last setup, kept so that a preview or a re-run that changes only the proportions or the
   // emphasis factors re-solves in milliseconds instead of binding and factoring again.
   uint64_t cached_setup_ = 0;
   std::shared_ptr<const sds::Stylizer> cached_stylizer_;
+  std::shared_ptr<const sds::Embedding> cached_embedding_;  // when the skeleton was embedded
 };
