@@ -1,0 +1,204 @@
+"""The filter's automatic skeleton: the default when no skeleton file is given, on characters
+as they come (any scale, winding, facing, up axis, several parts, holes), with hints, inspection
+layers and the saved skeleton. Accuracy against the procedural characters' exact joints."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pymeshlab
+import pytest
+from sdfilter import Character, apply, arrays, mesh_set, procedural
+
+AXES = ["auto", "+X", "-X", "+Y", "-Y", "+Z", "-Z"]
+TEMPLATES = ["auto", "biped", "quadruped"]
+
+
+def embedded(ms: pymeshlab.MeshSet, tmp_path, **params) -> tuple[dict, dict[str, np.ndarray]]:
+    """Runs the filter with no skeleton file; returns the report and the skeleton it used."""
+    saved = tmp_path / "embedded.skeleton.json"
+    report = apply(ms, save_skeleton_file=str(saved), **params)
+    joints = json.loads(saved.read_text())["joints"]
+    return report, {name: np.array(p) for name, p in joints.items()}
+
+
+def joint_errors(found: dict, truth: dict, height: float) -> np.ndarray:
+    return np.array([np.linalg.norm(found[n] - truth[n]) for n in truth]) / height
+
+
+def custom(vertices: np.ndarray, faces: np.ndarray) -> pymeshlab.MeshSet:
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertices, faces), "input")
+    return ms
+
+
+@pytest.mark.parametrize(
+    ("name", "template"),
+    [("humanoid_A", 1), ("humanoid_T", 1), ("quadruped", 2), ("quadruped_longneck", 2)],
+)
+def test_the_automatic_skeleton_is_the_default_and_accurate(name, template, tmp_path):
+    character = procedural(name)
+    ms = mesh_set(character)
+    height = np.ptp(ms.current_mesh().vertex_matrix()[:, 1])
+    report, found = embedded(ms, tmp_path)
+    assert report["skeleton_embedded"]
+    assert report["skeleton_template"] == template
+    assert AXES[report["up_axis"]] == "+Y"
+    assert 0 < report["embedding_cost"] < 0.6
+    errors = joint_errors(found, character.joints, height)
+    assert errors.mean() <= 0.03, errors.mean()
+    assert errors.max() <= 0.08, errors.max()
+
+
+def rotation(up: str) -> np.ndarray:
+    """Maps +Y up (and +Z facing) to the given up axis."""
+    if up == "+Z":
+        return np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+    if up == "-Y":
+        return np.diag([1.0, -1, -1])
+    return np.eye(3)
+
+
+# name: vertex transform (applied to the truth too), face transform, expected up axis
+TRANSFORMS = {
+    "millimetres": (lambda v: v * 1000.0, lambda f: f, "+Y"),
+    "kilometres": (lambda v: v * 0.001, lambda f: f, "+Y"),
+    "inward winding": (lambda v: v, lambda f: f[:, ::-1].copy(), "+Y"),
+    "facing -Z": (lambda v: v * [-1.0, 1.0, -1.0], lambda f: f, "+Y"),
+    "Z up": (lambda v: v @ rotation("+Z").T, lambda f: f, "+Z"),
+    "upside down": (lambda v: v @ rotation("-Y").T, lambda f: f, "-Y"),
+}
+
+
+@pytest.mark.parametrize("transform", list(TRANSFORMS))
+@pytest.mark.parametrize("name", ["humanoid_A", "quadruped"])
+def test_characters_as_they_come(name, transform, tmp_path):
+    character = procedural(name)
+    vertices, faces = arrays(character)
+    move, rewind, up = TRANSFORMS[transform]
+    moved = move(vertices)
+    truth = {n: move(p[None])[0] for n, p in character.joints.items()}
+    height = np.ptp(vertices[:, 1]) * np.linalg.norm(move(np.array([[0.0, 1.0, 0.0]])))
+    ms = custom(moved, rewind(faces))
+    report, found = embedded(ms, tmp_path)
+    assert AXES[report["up_axis"]] == up
+    errors = joint_errors(found, truth, height)
+    assert errors.mean() <= 0.03, (errors.mean(), transform)
+    assert errors.max() <= 0.08, (errors.max(), transform)
+    assert report["inverted_faces"] == 0
+
+
+def test_several_parts_holes_and_non_manifold_edges(tmp_path):
+    hero = procedural("humanoid_A")
+    vertices, faces = arrays(hero)
+    height = np.ptp(vertices[:, 1])
+    ball = pymeshlab.MeshSet()
+    ball.create_sphere(radius=0.03, subdiv=2)
+    # A floating accessory beside the head, a hole in the back, a fin on the belly.
+    prop = ball.current_mesh().vertex_matrix() + hero.joints["head_top"] + [0.25, 0, 0]
+    prop_faces = ball.current_mesh().face_matrix() + len(vertices)
+    fin_vertex = vertices[faces[100]].mean(axis=0) + [0, 0, 0.02]
+    all_vertices = np.vstack([vertices, prop, fin_vertex])
+    fin = [faces[100, 0], faces[100, 1], len(all_vertices) - 1]
+    all_faces = np.vstack([faces[10:], prop_faces, fin])
+    report, found = embedded(custom(all_vertices, all_faces), tmp_path)
+    assert report["connected_components"] >= 2
+    assert report["non_manifold_edges"] >= 1
+    assert report["boundary_edges"] > 0
+    errors = joint_errors(found, hero.joints, height)
+    assert errors.mean() <= 0.03
+    assert errors.max() <= 0.08
+
+
+def picked_points(path, points: dict[str, np.ndarray]) -> None:
+    rows = "".join(
+        '<point x="{!r}" y="{!r}" z="{!r}" name="{}" active="1"/>'.format(*map(float, p), n)
+        for n, p in points.items()
+    )
+    path.write_text(f"<!DOCTYPE PickedPoints><PickedPoints>{rows}</PickedPoints>")
+
+
+def test_hints_pin_their_joints_and_a_complete_set_replaces_the_embedding(tmp_path):
+    hero = procedural("humanoid_A")
+    pinned = hero.joints["head_top"] + [0.0, -0.01, 0.0]
+    hints = tmp_path / "hints.pp"
+    picked_points(hints, {"head_top": pinned})
+    _, found = embedded(mesh_set(hero), tmp_path, skeleton_hints=str(hints))
+    assert np.array_equal(found["head_top"], pinned)
+    picked_points(hints, hero.joints)
+    _, found = embedded(mesh_set(hero), tmp_path, skeleton_hints=str(hints))
+    for name, truth in hero.joints.items():
+        assert np.allclose(found[name], truth, atol=1e-12), name
+
+
+def test_bad_hints_are_refused_by_name(tmp_path):
+    hero = procedural("humanoid_A")
+    hints = tmp_path / "hints.pp"
+    hints.write_text("not xml")
+    with pytest.raises(pymeshlab.PyMeshLabException, match="is not XML"):
+        apply(mesh_set(hero), skeleton_hints=str(hints))
+    picked_points(hints, {"wing": np.zeros(3)})
+    with pytest.raises(pymeshlab.PyMeshLabException, match="wing"):
+        apply(mesh_set(hero), skeleton_hints=str(hints))
+
+
+def test_an_explicit_up_axis_and_template(tmp_path):
+    hero = procedural("humanoid_A")
+    vertices, faces = arrays(hero)
+    ms = custom(vertices @ rotation("+Z").T, faces)
+    report, _ = embedded(ms, tmp_path, up_axis="+Z", template="biped")
+    assert AXES[report["up_axis"]] == "+Z"
+    assert TEMPLATES[report["skeleton_template"]] == "biped"
+
+
+def test_the_saved_skeleton_gives_the_same_result(tmp_path):
+    hero = procedural("humanoid_A")
+    ms = mesh_set(hero)
+    _, _ = embedded(ms, tmp_path)
+    automatic = ms.current_mesh().vertex_matrix().copy()
+    again = mesh_set(hero)
+    apply(again, skeleton_file=str(tmp_path / "embedded.skeleton.json"))
+    assert np.array_equal(again.current_mesh().vertex_matrix(), automatic)
+
+
+def test_inspection_layers_show_skeletons_and_weights():
+    hero = procedural("humanoid_A")
+    ms = mesh_set(hero)
+    vertices = ms.current_mesh().vertex_matrix().copy()
+    apply(ms, inspection_layers=True)
+    names = {ms.mesh(i).label(): i for i in range(ms.mesh_number())}
+    assert set(names) == {
+        "humanoid_A.ply",
+        "SD skeleton (input)",
+        "SD skeleton (target)",
+        "SD bone weights",
+    }
+    for label in ("SD skeleton (input)", "SD skeleton (target)"):
+        skeleton = ms.mesh(names[label])
+        assert skeleton.vertex_number() == 21  # the biped's joints
+        assert skeleton.edge_number() == 20  # and bones
+    weights = ms.mesh(names["SD bone weights"])
+    assert np.array_equal(weights.vertex_matrix(), vertices)  # a copy of the input
+    colors = weights.vertex_color_matrix()
+    assert len(np.unique(colors.round(3), axis=0)) > 20  # bones in distinct colours
+    # The target skeleton is the SD one: shorter than the input's.
+    target = ms.mesh(names["SD skeleton (target)"]).vertex_matrix()
+    given = ms.mesh(names["SD skeleton (input)"]).vertex_matrix()
+    assert np.ptp(target[:, 1]) < np.ptp(given[:, 1])
+    # A re-run (a preview, another proportion) updates the layers instead of adding more.
+    ms.set_current_mesh(0)
+    apply(ms, inspection_layers=True, head_proportion=3.0)
+    assert ms.mesh_number() == 4
+
+
+def test_a_re_solve_reuses_the_embedding(tmp_path):
+    armadillo = Character(procedural("humanoid_A").mesh, procedural("humanoid_A").skeleton)
+    ms = mesh_set(armadillo)
+    first, _ = embedded(ms, tmp_path)
+    assert first["time_embedding"] > 0
+    ms.load_new_mesh(str(armadillo.mesh))
+    again, _ = embedded(ms, tmp_path, head_proportion=3.0)
+    assert again["reused_factorization"]
+    assert again["time_embedding"] == 0.0
+    assert again["skeleton_embedded"]
