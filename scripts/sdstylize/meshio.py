@@ -241,13 +241,19 @@ def remove_stale_temporaries(directory: Path) -> list[Path]:
 
 
 def _alive(pid: int) -> bool:
+    """Whether process `pid` still runs. A killed worker whose parent died too stays a zombie
+    until an init reaps it, which a container's PID 1 may never do: a zombie writes nothing."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
         return True
-    return True
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True  # no procfs: os.kill's answer stands
+    return state not in ("Z", "X")
 
 
 def file_digest(path: str | os.PathLike[str]) -> str:
