@@ -7,16 +7,20 @@ import os
 import shutil
 import subprocess
 import sys
+import time
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pymeshlab
 import pytest
 import sdstylize
-from meshfiles import arrays, load
+from meshfiles import arrays, cgal_samples, load
+from numpy.typing import NDArray
 from PIL import Image
 from sdstylize import meshio, render
-from sdstylize.params import Parameters
+from sdstylize.params import TEMPLATES, UP_AXES, Parameters
+from sdstylize.skeleton import BONES
 
 
 def test_output_keeps_connectivity_and_reports_proportions(hero: Path, tmp_path: Path) -> None:
@@ -70,7 +74,7 @@ def test_the_report_records_the_float32_values_the_filter_received(hero: Path) -
     assert report.received["body_width_proportion"] == float(np.float32(0.3))
     assert report.received["w_head_sphere"] != 0.3
     document = json.loads(report.to_json())
-    assert document["format"] == "sdstylize-report" and document["version"] == 1
+    assert document["format"] == "sdstylize-report" and document["version"] == 2
 
 
 @pytest.mark.parametrize(
@@ -85,6 +89,7 @@ def test_the_report_records_the_float32_values_the_filter_received(hero: Path) -
         ({"head_radius": float("nan")}, "head_radius must be 0 (fit it) or a positive length"),
         ({"template": "snake"}, "template 'snake' is not one of the filter's"),
         ({"template": "quadruped"}, "biped skeleton but template is quadruped"),
+        ({"up_axis": "Y"}, "up_axis 'Y' is not one of the filter's"),
     ],
 )
 def test_the_filter_refuses_bad_parameters_with_its_message(
@@ -109,21 +114,35 @@ def test_parameters_are_typed_and_converted_to_the_filters_keywords() -> None:
         Parameters(head_proportion="2")  # type: ignore[arg-type]
     with pytest.raises(sdstylize.ParameterError, match="True or False"):
         Parameters(use_quality_as_importance=1)  # type: ignore[arg-type]
-    kwargs = p.filter_kwargs("/x.json", "quadruped")
-    assert kwargs["template"] == "quadruped" and kwargs["skeleton_file"] == "/x.json"
-    assert "template" not in p.filter_kwargs("/x.json", None)  # the filter's default
+    with pytest.raises(sdstylize.ParameterError, match="up_axis must be one of auto, "):
+        Parameters(up_axis=1)  # type: ignore[arg-type]
+    kwargs = p.with_values(template="quadruped").filter_kwargs(
+        skeleton_file="/x.json", skeleton_hints="", save_skeleton_file="/s.json"
+    )
+    assert kwargs["template"] == "quadruped" and kwargs["up_axis"] == "auto"
+    assert kwargs["skeleton_file"] == "/x.json" and kwargs["save_skeleton_file"] == "/s.json"
     assert set(p.float_names()) <= set(kwargs) and "stretch_factor" in p.float_names()
+    assert "template" not in p.float_names()  # an enum: not swept
     assert "in [1.5, 5]" in Parameters.help("head_proportion")
     assert Parameters.help("head_proportion").endswith("(default 2.5)")
 
 
-def test_a_missing_skeleton_is_a_clear_error(hero: Path) -> None:
+def test_no_skeleton_file_means_the_automatic_skeleton(hero: Path) -> None:
     hero.with_name("hero.skeleton.json").unlink()
-    with pytest.raises(sdstylize.SkeletonError) as error:
-        sdstylize.stylize(hero)
-    assert "hero.skeleton.json" in str(error.value) and "--skeleton" in str(error.value)
-    with pytest.raises(sdstylize.SkeletonError, match="skeleton=PATH"):
-        sdstylize.stylize(pymeshlab.Mesh(*arrays(hero)))
+    report = sdstylize.stylize(hero).report
+    assert report.skeleton["embedded"] and report.skeleton["file"] is None
+    assert report.skeleton["template"] == "biped" and report.skeleton["up_axis"] == "+Y"
+    in_memory = sdstylize.stylize(pymeshlab.Mesh(*arrays(hero))).report
+    assert in_memory.skeleton["embedded"] and in_memory.input is None
+
+
+def test_hints_and_a_skeleton_file_exclude_each_other(hero: Path, tmp_path: Path) -> None:
+    hints = tmp_path / "hints.pp"
+    with pytest.raises(sdstylize.SkeletonError) as found:
+        sdstylize.prepare(hero, skeleton_hints=hints)
+    assert "hero.skeleton.json" in str(found.value) and "move or rename" in str(found.value)
+    with pytest.raises(sdstylize.SkeletonError, match="give only one of them"):
+        sdstylize.prepare(hero, skeleton=hero.with_name("hero.skeleton.json"), skeleton_hints=hints)
 
 
 def test_an_explicit_skeleton_and_in_memory_mesh(hero: Path, characters: Path) -> None:
@@ -131,6 +150,8 @@ def test_an_explicit_skeleton_and_in_memory_mesh(hero: Path, characters: Path) -
     result = sdstylize.stylize(mesh, skeleton=characters / "hero.skeleton.json")
     assert result.report.input is None
     assert result.mesh.vertex_number() == mesh.vertex_number()
+    assert not result.report.skeleton["embedded"]
+    assert result.report.skeleton["file"] == str(characters / "hero.skeleton.json")
 
 
 def test_a_skeleton_of_another_mesh_is_refused_by_the_filter(hero: Path, tmp_path: Path) -> None:
@@ -152,7 +173,7 @@ def test_a_skeleton_of_another_mesh_is_refused_by_the_filter(hero: Path, tmp_pat
         (lambda d: d["joints"].update(tail=[0, 0, 0]), 'unknown joint "tail"'),
         (lambda d: d.update(extra=1), 'unknown key "extra"'),
         (lambda d: d.update(version=2), '"version" must be 1'),
-        (lambda d: d.update(template="snake"), "template 'snake' is not one of the filter's"),
+        (lambda d: d.update(template="snake"), 'unknown template "snake"'),
         (lambda d: d.update(template=7), '"template" must be "biped" or "quadruped"'),
         (lambda d: d.pop("template"), '"template" must be "biped" or "quadruped"'),
         (lambda d: d["joints"].update(neck=[0, 1]), 'joint "neck" must be an array of three'),
@@ -352,6 +373,27 @@ def test_stale_temporaries_of_dead_processes_are_removed(tmp_path: Path) -> None
         assert live.exists() and not stale.exists()
 
 
+def test_temporaries_of_a_killed_unreaped_worker_are_removed(tmp_path: Path) -> None:
+    # A worker killed with its batch is never reaped when PID 1 does not reap orphans: a
+    # zombie that still answers kill(pid, 0) but will write nothing more.
+    worker = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        worker.kill()
+        deadline = time.monotonic() + 10
+        while _process_state(worker.pid) != "Z" and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert _process_state(worker.pid) == "Z"
+        stale = tmp_path / f".sdstylize-tmp-{worker.pid}-abc"
+        stale.mkdir()
+        assert meshio.remove_stale_temporaries(tmp_path) == [stale]
+    finally:
+        worker.wait()
+
+
+def _process_state(pid: int) -> str:
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+
+
 def test_target_faces_gives_a_low_poly_output_with_its_colours(hero: Path, tmp_path: Path) -> None:
     source = _painted_textured(hero, tmp_path)
     out = tmp_path / "low.ply"
@@ -389,12 +431,96 @@ def test_the_before_after_picture(hero: Path, tmp_path: Path) -> None:
 
 
 def test_parameter_defaults_are_the_filters():
-    """sdstylize.Parameters mirrors the filter's parameters: same names, same defaults."""
+    """sdstylize.Parameters mirrors the filter's parameters: same names, same defaults (the
+    enums by name; the filter gives their index). The files are not parameters: the skeleton
+    file and hints belong to the mesh (`prepare`), the layer has the filter save the skeleton
+    it used, and it writes no MeshLab layers."""
     from sdfilter import mesh_set, procedural
 
     defaults = mesh_set(procedural("humanoid_A")).filter_parameter_values(sdstylize.FILTER)
+    not_parameters = {"skeleton_file", "skeleton_hints", "save_skeleton_file", "inspection_layers"}
+    enums = {"template": TEMPLATES, "up_axis": UP_AXES}
+    assert set(defaults) - not_parameters == set(Parameters.names())
     mirrored = sdstylize.Parameters()
     for name, value in defaults.items():
-        if name in ("skeleton_file", "template"):
+        if name in not_parameters:
             continue
-        assert getattr(mirrored, name) == pytest.approx(value, rel=1e-6), name
+        if name in enums:
+            assert enums[name][value] == getattr(mirrored, name), name
+        else:
+            assert getattr(mirrored, name) == pytest.approx(value, rel=1e-6), name
+
+
+def test_the_enum_names_are_the_filters(hero: Path, tmp_path: Path) -> None:
+    """The report turns the filter's skeleton_template and up_axis indices into these names."""
+    sdstylize.load()
+    meshes = pymeshlab.MeshSet()
+    meshes.load_new_mesh(str(hero))
+    meshes.apply_filter(sdstylize.FILTER, skeleton_file=str(hero.with_name("hero.skeleton.json")))
+    meshes.save_filter_script(str(tmp_path / "sd.mlx"))
+    enums = {
+        param.get("name"): tuple(
+            param.get(f"enum_val{i}") for i in range(int(param.get("enum_cardinality", 0)))
+        )
+        for param in ET.parse(tmp_path / "sd.mlx").iter("Param")
+        if param.get("type") == "RichEnum"
+    }
+    assert enums == {"template": TEMPLATES, "up_axis": UP_AXES}
+
+
+@pytest.mark.parametrize(("name", "template"), [("armadillo", "biped"), ("camel", "quadruped")])
+def test_a_mesh_without_a_skeleton_file_gets_the_automatic_skeleton(
+    tmp_path: Path, name: str, template: str
+) -> None:
+    mesh = cgal_samples(tmp_path / "in", name) / f"{name}.off"
+    out = tmp_path / "out"
+    result = sdstylize.stylize(mesh, out / f"{name}.ply")
+    skeleton = result.report.skeleton
+    assert skeleton["embedded"] and skeleton["file"] is None and skeleton["hints"] is None
+    assert skeleton["template"] == template and skeleton["up_axis"] == "+Y"
+    assert 0 < skeleton["embedding_cost"] < 0.6
+    assert 0 < result.report.timings["embedding"] < result.report.timings["filter"]
+    assert result.skeleton.template == template
+    # The saved skeleton is a skeleton file of the template, and using it gives the same SD
+    # mesh, bit for bit.
+    saved = result.save_skeleton(out / f"{name}.skeleton.json")
+    assert result.report.skeleton["saved"] == str(saved)
+    document = json.loads(saved.read_text())
+    assert list(document) == ["format", "version", "template", "joints"]
+    assert document["format"] == "sdstylize-skeleton" and document["version"] == 1
+    assert document["template"] == template
+    assert set(document["joints"]) == {j for bone in BONES[template].values() for j in bone}
+    again = sdstylize.stylize(mesh, out / f"{name}.again.ply", skeleton=saved)
+    assert not again.report.skeleton["embedded"]
+    assert again.report.skeleton["embedding_cost"] is None
+    assert again.report.skeleton["template"] == template
+    assert (out / f"{name}.again.ply").read_bytes() == (out / f"{name}.ply").read_bytes()
+
+
+def picked_points(path: Path, points: dict[str, NDArray[np.float64]]) -> Path:
+    """A MeshLab picked-points file (.pp) with these named points."""
+    rows = "".join(
+        '<point x="{!r}" y="{!r}" z="{!r}" name="{}" active="1"/>'.format(*map(float, p), n)
+        for n, p in points.items()
+    )
+    path.write_text(f"<!DOCTYPE PickedPoints><PickedPoints>{rows}</PickedPoints>")
+    return path
+
+
+def test_hints_pin_their_joints_where_they_say(tmp_path: Path) -> None:
+    mesh = cgal_samples(tmp_path, "armadillo") / "armadillo.off"
+    free = sdstylize.stylize(mesh).skeleton.joints["head_top"]
+    wanted = free + [2.0, -3.0, 1.0]  # not where the embedding would put it
+    hints = picked_points(tmp_path / "head.pp", {"head_top": wanted})
+    result = sdstylize.stylize(mesh, skeleton_hints=hints)
+    assert result.skeleton.joints["head_top"].tolist() == wanted.tolist()
+    assert result.report.skeleton["hints"] == str(hints) and result.report.skeleton["embedded"]
+    assert result.report.skeleton["template"] == "biped"
+
+
+def test_a_mesh_no_template_fits_is_refused_with_the_fix(tmp_path: Path) -> None:
+    mesh = cgal_samples(tmp_path, "elephant") / "elephant.off"
+    with pytest.raises(sdstylize.FilterError) as error:
+        sdstylize.stylize(mesh, tmp_path / "never.ply")
+    assert "no plausible" in str(error.value) and "skeleton_hints" in str(error.value)
+    assert not (tmp_path / "never.ply").exists()

@@ -23,13 +23,15 @@ from test_cli import SCRIPTS, cells_not_blank, sdstylize_cli
 
 @pytest.fixture
 def folder(characters: Path, tmp_path: Path) -> Path:
-    """a_hero, b_broken (no skeleton: fails), c_dog, d_hero2: a failure in the middle."""
+    """a_hero, b_broken (its skeleton file is not JSON: fails), c_dog, d_hero2: a failure in
+    the middle."""
     source = tmp_path / "in"
     source.mkdir()
     for name, character in (("a_hero", "hero"), ("c_dog", "dog"), ("d_hero2", "hero")):
         shutil.copy(characters / f"{character}.ply", source / f"{name}.ply")
         shutil.copy(characters / f"{character}.skeleton.json", source / f"{name}.skeleton.json")
     shutil.copy(characters / "hero.ply", source / "b_broken.ply")
+    (source / "b_broken.skeleton.json").write_text("{not json")
     (source / "notes.txt").write_text("not a mesh")
     return source
 
@@ -53,7 +55,7 @@ def test_a_failing_mesh_is_reported_and_the_batch_goes_on(folder: Path, tmp_path
         "d_hero2.ply",
     ]
     assert [r["status"] for r in summary] == ["ok", "failed", "ok", "ok"]
-    assert "no skeleton" in summary[1]["error"]
+    assert "is not valid JSON" in summary[1]["error"]
     for name in ("a_hero", "c_dog", "d_hero2"):
         vertices, faces = arrays(folder / f"{name}.ply")
         out_vertices, out_faces = arrays(out / f"{name}.ply")

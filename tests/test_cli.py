@@ -12,10 +12,12 @@ from pathlib import Path
 import numpy as np
 import pymeshlab
 import pytest
+import sdfilter
 import sdstylize
-from meshfiles import arrays
+from meshfiles import arrays, cgal_samples
 from PIL import Image
 from sdstylize import render
+from test_api import picked_points
 
 SCRIPTS = Path(sdstylize.__file__).resolve().parents[1]
 
@@ -108,6 +110,9 @@ def test_a_grid_sweep_and_its_sheet(hero: Path, tmp_path: Path) -> None:
         (["--target-faces", "100", "--proxy", "on"], "exclude each other"),
         (["--marks-tolerance", "3"], "--marks-tolerance applies to --marks-color"),
         (["--skeleton"], "--skeleton: expected one argument"),
+        (["--template", "snake"], "--template: invalid choice: 'snake'"),
+        (["--up-axis", "-Z"], "--up-axis: expected one argument"),  # --up-axis=-Z
+        (["--up-axis", "Y"], "--up-axis: invalid choice: 'Y'"),
     ],
 )
 def test_usage_errors_exit_2_and_say_why(
@@ -148,12 +153,12 @@ def test_the_input_is_never_overwritten(hero: Path) -> None:
 
 
 def test_a_failure_exits_1_with_the_reason(hero: Path, tmp_path: Path) -> None:
-    hero.with_name("hero.skeleton.json").unlink()
-    run = sdstylize_cli(hero, "-o", tmp_path / "x.ply")
+    # Hints are for the automatic skeleton: next to a skeleton file, one of them must go.
+    run = sdstylize_cli(hero, "-o", tmp_path / "x.ply", "--skeleton-hints", tmp_path / "h.pp")
     assert run.returncode == 1
-    assert "no skeleton for" in run.stdout and "--skeleton FILE" in run.stdout
+    assert "hero.skeleton.json: move or rename that file" in run.stdout
     report = json.loads((tmp_path / "x.report.json").read_text())
-    assert report["status"] == "failed" and "no skeleton" in report["error"]
+    assert report["status"] == "failed" and "are for the automatic skeleton" in report["error"]
     assert not (tmp_path / "x.ply").exists()
 
 
@@ -163,6 +168,46 @@ def test_an_explicit_skeleton_file(hero: Path, characters: Path, tmp_path: Path)
         hero, "-o", tmp_path / "x.ply", "--skeleton", characters / "hero.skeleton.json"
     )
     assert run.returncode == 0, run.stderr
+    assert f"biped skeleton from {characters / 'hero.skeleton.json'}" in run.stdout
+    assert not (tmp_path / "x.skeleton.json").exists()  # only an automatic one is written
+
+
+def test_the_automatic_skeleton_is_written_beside_the_output(tmp_path: Path) -> None:
+    mesh = cgal_samples(tmp_path / "in", "armadillo") / "armadillo.off"
+    out = tmp_path / "out" / "arma.ply"
+    run = sdstylize_cli(mesh, "-o", out)
+    assert run.returncode == 0, run.stderr
+    written = out.with_name("arma.skeleton.json")
+    assert "embedded biped skeleton (cost 0." in run.stdout and str(written) in run.stdout
+    report = json.loads(out.with_name("arma.report.json").read_text())
+    assert report["skeleton"]["embedded"] and report["skeleton"]["template"] == "biped"
+    assert report["skeleton"]["up_axis"] == "+Y" and report["skeleton"]["saved"] == str(written)
+    assert 0 < report["skeleton"]["embedding_cost"] < 0.6 and report["timings"]["embedding"] > 0
+    skeleton = json.loads(written.read_text())
+    assert skeleton["format"] == "sdstylize-skeleton" and skeleton["template"] == "biped"
+    cells_not_blank(out.with_name("arma.png"), (320, 320), (3, 2))
+    # Given back as the skeleton, it makes the same SD mesh, bit for bit.
+    again = sdstylize_cli(mesh, "-o", tmp_path / "again.ply", "--skeleton", written)
+    assert again.returncode == 0, again.stderr
+    assert (tmp_path / "again.ply").read_bytes() == out.read_bytes()
+    assert not json.loads((tmp_path / "again.report.json").read_text())["skeleton"]["embedded"]
+
+
+def test_template_up_axis_and_hints_guide_the_automatic_skeleton(tmp_path: Path) -> None:
+    mesh = cgal_samples(tmp_path / "in", "camel") / "camel.off"
+    shipped = json.loads((sdfilter.SKELETONS / "camel.skeleton.json").read_text())
+    snout = np.array(shipped["joints"]["snout"])  # placed by hand
+    hints = picked_points(tmp_path / "snout.pp", {"snout": snout})
+    out = tmp_path / "out" / "camel.ply"
+    args = ("--template", "quadruped", "--up-axis", "+Y", "--skeleton-hints", hints)
+    run = sdstylize_cli(mesh, "-o", out, *args, "--no-pictures")
+    assert run.returncode == 0, run.stderr
+    report = json.loads(out.with_name("camel.report.json").read_text())
+    assert report["parameters"]["template"] == "quadruped"
+    assert report["parameters"]["up_axis"] == "+Y"
+    assert report["skeleton"]["hints"] == str(hints) and report["skeleton"]["up_axis"] == "+Y"
+    skeleton = json.loads(out.with_name("camel.skeleton.json").read_text())
+    assert skeleton["template"] == "quadruped" and skeleton["joints"]["snout"] == snout.tolist()
 
 
 def test_help_lists_every_command() -> None:
@@ -170,8 +215,14 @@ def test_help_lists_every_command() -> None:
     assert run.returncode == 0
     for words in ("sdstylize batch", "run-mlx", "--head-proportion", "--marks-pp", "--proxy"):
         assert words in run.stdout
-    assert sdstylize_cli("batch", "--help").returncode == 0
-    assert "--scheduler" in sdstylize_cli("batch", "--help").stdout
+    for words in ("--template {auto,biped,quadruped}", "--skeleton-hints FILE.pp"):
+        assert words in run.stdout
+    assert "--up-axis {auto,+X,-X,+Y,-Y,+Z,-Z}" in run.stdout
+    assert "OUT-STEM.skeleton.json" in run.stdout
+    batch_help = sdstylize_cli("batch", "--help")
+    assert batch_help.returncode == 0
+    assert "--scheduler" in batch_help.stdout and "--up-axis" in batch_help.stdout
+    assert "--skeleton-hints FILE.pp" not in batch_help.stdout  # hints are one mesh's
 
 
 def _script(hero: Path, path: Path, **params: object) -> Path:

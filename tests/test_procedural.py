@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from sdstylize import procedural
 from sdstylize.procedural import Character, humanoid, mirror_map, quadruped
+from sdstylize.skeleton import BIPED_BONES, QUADRUPED_BONES
 
 # The standard set, plus extreme settings of every factor.
 CASES = {
@@ -256,7 +257,7 @@ def test_bone_lists_match_the_specification() -> None:
                 "foot": ("*_ankle", "*_toe"),
             }
         ),
-    } == procedural.BIPED_BONES
+    } == BIPED_BONES
     assert {
         "spine_lower": ("pelvis", "spine"),
         "spine_upper": ("spine", "chest"),
@@ -275,7 +276,7 @@ def test_bone_lists_match_the_specification() -> None:
                 "hind_foot": ("*_ankle", "*_hind_paw"),
             }
         ),
-    } == procedural.QUADRUPED_BONES
+    } == QUADRUPED_BONES
 
 
 def test_joints_and_bones_lie_inside_the_mesh(case: Character) -> None:

@@ -5,15 +5,18 @@
     result.report.measured["output"]["head_proportion"]
 
 Preparing does everything that does not depend on the proportions and factors: reading the
-mesh and its skeleton, mapping the marks to faces, decimating (--target-faces) or building
-the proxy (big meshes). Each `run` then copies the prepared mesh, selects the marks and
-applies the filter; the filter keeps its factorization between runs on the same mesh, so a
-sweep over proportions or factors re-solves in milliseconds.
+mesh, finding its skeleton file (or choosing the automatic skeleton), mapping the marks to
+faces, decimating (--target-faces) or building the proxy (big meshes). Each `run` then copies
+the prepared mesh, selects the marks and applies the filter, which embeds the skeleton if there
+is no file and saves the skeleton it used for the layer to read back (`Result.skeleton`). The
+filter keeps its embedding and factorization between runs on the same mesh, so a sweep over
+proportions or factors re-solves in milliseconds.
 """
 
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -27,9 +30,9 @@ from numpy.typing import NDArray
 from . import FILTER, decimate, geometry, load, meshio, pictures
 from . import marks as _marks
 from . import proxy as _proxy
-from .params import ParameterError, Parameters
+from .params import TEMPLATES, UP_AXES, ParameterError, Parameters
 from .report import Measured, Mode, Report
-from .skeleton import SkeletonFile, find_skeleton
+from .skeleton import Skeleton, SkeletonSource, find_skeleton
 
 MeshSource = str | os.PathLike[str] | pymeshlab.Mesh
 Marks = Sequence[_marks.MarkSource] | NDArray[np.bool_] | NDArray[np.int64]
@@ -37,8 +40,9 @@ ProxyChoice = Literal["auto", "on", "off"]
 
 
 class FilterError(RuntimeError):
-    """The SD filter refused the input (a parameter out of its range, a bad skeleton file, a
-    skeleton that does not fit the mesh...); the message is the filter's (it names the fix)."""
+    """The SD filter refused the input (a parameter out of its range, a bad skeleton or hints
+    file, a skeleton that does not fit the mesh, a mesh no template fits plausibly...); the
+    message is the filter's (it names the fix)."""
 
 
 @dataclass
@@ -51,7 +55,8 @@ class Result:
 
     meshes: pymeshlab.MeshSet
     report: Report
-    skeleton: SkeletonFile
+    skeleton: Skeleton
+    """The skeleton the filter used, embedded or from its file, as the filter saved it."""
     input_mesh: tuple[NDArray[np.float64], NDArray[np.int64]]
     attributes: dict[str, bool]
     """The optional attributes the input had: the ones written with the output."""
@@ -78,8 +83,17 @@ class Result:
         self.report.timings["save"] = time.perf_counter() - start
         return written
 
+    def save_skeleton(self, path: str | os.PathLike[str]) -> Path:
+        """Write the skeleton the filter used as a skeleton file, atomically: fixed by hand if
+        need be, it is the input's skeleton for the next runs (``skeleton=``, or
+        ``<stem>.skeleton.json`` beside the input). The report records the path."""
+        written = meshio.write_bytes_atomic(Path(path), self.skeleton.text.encode())
+        self.report.skeleton["saved"] = str(written)
+        return written
+
     def picture(self, path: str | os.PathLike[str]) -> Path:
-        """Write the before/after picture (front, side, three-quarter views)."""
+        """Write the before/after picture (front, side, three-quarter views), the skeleton
+        used drawn over the input, where it can be checked."""
         start = time.perf_counter()
         after = (self.mesh.vertex_matrix(), self.mesh.face_matrix())
         colors = (self.input_colors, pictures.vertex_colors(self.mesh, self.attributes))
@@ -95,7 +109,7 @@ class Prepared:
 
     path: Path | None
     source: pymeshlab.MeshSet
-    skeleton: SkeletonFile
+    skeleton: SkeletonSource
     mode: Mode
     solve_set: pymeshlab.MeshSet
     """Owns the mesh the filter runs on: the input's set, or the decimated mesh or proxy."""
@@ -120,7 +134,6 @@ class Prepared:
         load()
         start = time.perf_counter()
         parameters = (parameters or Parameters()).with_values(**changes)
-        template = parameters.template or self.skeleton.template
         # The filter checks this too, but cannot see it: copying the mesh into a MeshSet
         # (below) gives it a vertex quality of zeros.
         if parameters.use_quality_as_importance and not self.attributes["vertex_quality"]:
@@ -131,12 +144,24 @@ class Prepared:
         meshes = pymeshlab.MeshSet()
         meshes.add_mesh(self._solve_mesh(parameters.use_quality_as_importance))
         _marks.select(meshes, self.solve_marked)
-        kwargs = parameters.filter_kwargs(str(self.skeleton.path), template)
-        origin = None if parameters.template else self.skeleton.path
         solve_start = time.perf_counter()
-        with meshio.quarantine(meshes, lambda e: _filter_error(e, template, origin)):
-            values = meshes.apply_filter(FILTER, **kwargs)
-        timings = {"filter": time.perf_counter() - solve_start}
+        # The filter is the only source of the skeleton (embedded, or read and checked from
+        # its file): it saves the one it used, which is read back here.
+        with tempfile.TemporaryDirectory(prefix="sdstylize-") as scratch:
+            saved = Path(scratch) / "skeleton.json"
+            kwargs = parameters.filter_kwargs(
+                skeleton_file=_path_or_empty(self.skeleton.file),
+                skeleton_hints=_path_or_empty(self.skeleton.hints),
+                save_skeleton_file=str(saved),
+            )
+            with meshio.quarantine(meshes, lambda e: _filter_error(e, parameters)):
+                values = meshes.apply_filter(FILTER, **kwargs)
+            skeleton = Skeleton.parse(saved.read_text())
+        timings = {
+            "filter": time.perf_counter() - solve_start,
+            # The filter's own measure, within "filter"; 0 when it reused its embedding.
+            "embedding": float(values["time_embedding"]),
+        }
         if self.proxy is not None:
             transfer_start = time.perf_counter()
             full = self.input_mesh
@@ -145,13 +170,11 @@ class Prepared:
             meshes.add_mesh(full)
             _proxy.set_positions(meshes, moved)
             timings["transfer"] = time.perf_counter() - transfer_start
-        report = self._report(parameters, template, values, meshes.current_mesh())
+        report = self._report(parameters, values, meshes.current_mesh())
         report.timings = {**self.timings, **timings, "run": time.perf_counter() - start}
         input_mesh = (self.input_mesh.vertex_matrix(), self.input_mesh.face_matrix())
         colors = pictures.vertex_colors(self.input_mesh, self.attributes)
-        return Result(
-            meshes, report, self.skeleton, input_mesh, self.attributes, colors, self.source
-        )
+        return Result(meshes, report, skeleton, input_mesh, self.attributes, colors, self.source)
 
     def _solve_mesh(self, with_quality: bool) -> pymeshlab.Mesh:
         """The mesh the filter runs on; a proxy gets the input's vertex quality on demand."""
@@ -164,11 +187,7 @@ class Prepared:
         return self._quality_proxy.current_mesh()
 
     def _report(
-        self,
-        parameters: Parameters,
-        template: str | None,
-        values: dict[str, Any],
-        output: pymeshlab.Mesh,
+        self, parameters: Parameters, values: dict[str, Any], output: pymeshlab.Mesh
     ) -> Report:
         source = self.input_mesh
         # The filter measures the mesh it solves: the proxy's input and output in proxy mode.
@@ -176,8 +195,7 @@ class Prepared:
         return Report(
             input=None if self.path is None else str(self.path),
             mode=self.mode,
-            skeleton=str(self.skeleton.path),
-            template=template,
+            skeleton=_skeleton_report(self.skeleton, values),
             parameters=parameters.as_dict(),
             received=parameters.as_received(),
             mesh={
@@ -228,6 +246,7 @@ def prepare(
     source: MeshSource,
     *,
     skeleton: str | os.PathLike[str] | None = None,
+    skeleton_hints: str | os.PathLike[str] | None = None,
     marks: Marks | None = None,
     target_faces: int | None = None,
     proxy: ProxyChoice = "auto",
@@ -238,7 +257,10 @@ def prepare(
 
     `source` is a mesh file (any format pymeshlab reads) or a pymeshlab.Mesh. `skeleton` is
     its skeleton file; None looks for ``<stem>.skeleton.json`` beside the mesh and in
-    `skeleton_dirs` (and, once the filter can embed skeletons, will mean "automatic").
+    `skeleton_dirs`, and when there is none the filter embeds the skeleton automatically
+    (the parameters `template` and `up_axis` guide it). `skeleton_hints` is a MeshLab
+    picked-points file (.pp) whose points are named after template joints: the automatic
+    skeleton keeps those joints there (SkeletonError if a skeleton file is given or found).
     `marks` are the signature marks: mark sources (sdstylize.marks), or an array of booleans
     per face or of face indices; they are added to the mesh's own face selection.
     `target_faces` decimates the mesh first: the output is the low-poly mesh. `proxy` "auto"
@@ -254,18 +276,19 @@ def prepare(
             "target_faces and proxy='on' exclude each other: target_faces outputs the "
             "decimated mesh, the proxy mode the full one; choose one"
         )
-    path: Path | None
+    path = None if isinstance(source, pymeshlab.Mesh) else Path(source)
+    # Before reading the mesh: contradictory skeleton sources fail at once.
+    skeleton_source = find_skeleton(
+        path, skeleton, tuple(Path(d) for d in skeleton_dirs), skeleton_hints
+    )
     if isinstance(source, pymeshlab.Mesh):
-        path = None
         attributes = meshio.attributes_of(source)  # before the copy enables every attribute
         meshset = pymeshlab.MeshSet()
         meshset.add_mesh(source)
     else:
-        path = Path(source)
-        meshset = meshio.load_mesh(path)
+        meshset = meshio.load_mesh(source)
         attributes = meshio.attributes_of(meshset.current_mesh())
     timings["load"] = time.perf_counter() - start
-    skeleton_file = find_skeleton(path, skeleton, tuple(Path(d) for d in skeleton_dirs))
 
     mark_start = time.perf_counter()
     mesh = meshset.current_mesh()
@@ -304,7 +327,7 @@ def prepare(
     return Prepared(
         path=path,
         source=meshset,
-        skeleton=skeleton_file,
+        skeleton=skeleton_source,
         mode=mode,
         solve_set=solve_set,
         marked=marked,
@@ -321,6 +344,7 @@ def stylize(
     out: str | os.PathLike[str] | None = None,
     *,
     skeleton: str | os.PathLike[str] | None = None,
+    skeleton_hints: str | os.PathLike[str] | None = None,
     marks: Marks | None = None,
     parameters: Parameters | None = None,
     target_faces: int | None = None,
@@ -331,11 +355,13 @@ def stylize(
 ) -> Result:
     """Stylize one mesh; write it to `out` (atomically) and its before/after to `picture` if
     given. `params` are the filter's parameters by keyword (see sdstylize.Parameters), on top
-    of `parameters`. Returns the output mesh and the report.
+    of `parameters`; `skeleton` and `skeleton_hints` are `prepare`'s. Returns the output mesh,
+    the skeleton used (`Result.save_skeleton` writes it) and the report.
 
-    Raises ParameterError, SkeletonError (no skeleton file found), MarksError, MeshIOError or
-    FilterError (the filter's refusal: a parameter out of range, a bad skeleton...), each with
-    a message that names the problem and the fix.
+    Raises ParameterError, SkeletonError (hints next to a skeleton file), MarksError,
+    MeshIOError or FilterError (the filter's refusal: a parameter out of range, a bad
+    skeleton, no plausible automatic skeleton...), each with a message that names the problem
+    and the fix.
     """
     start = time.perf_counter()
     chosen = (parameters or Parameters()).with_values(**params)
@@ -348,6 +374,7 @@ def stylize(
     prepared = prepare(
         source,
         skeleton=skeleton,
+        skeleton_hints=skeleton_hints,
         marks=marks,
         target_faces=target_faces,
         proxy=proxy,
@@ -376,13 +403,36 @@ def _carry_marks(
     return marked[nearest]
 
 
-def _filter_error(refusal: BaseException, template: str | None, origin: Path | None) -> FilterError:
-    """The filter's own message, without pymeshlab's "Failed to apply filter" preamble; a
-    template the filter does not have (pymeshlab refuses it before the filter runs) is said to
-    come from the parameters, or from the skeleton file `origin`."""
+def _path_or_empty(path: Path | None) -> str:
+    """A file parameter of the filter: the path, or "" for none."""
+    return "" if path is None else str(path)
+
+
+def _skeleton_report(source: SkeletonSource, values: dict[str, Any]) -> dict[str, Any]:
+    """The report's skeleton: where it came from, its template and, embedded, how well it fit
+    (the filter's cost: 0 to about 0.3 on characters; it refuses above 0.6) and the up axis."""
+    embedded = bool(values["skeleton_embedded"])
+    return {
+        "embedded": embedded,
+        "file": None if source.file is None else str(source.file),
+        "hints": None if source.hints is None else str(source.hints),
+        "template": TEMPLATES[int(values["skeleton_template"])],
+        "embedding_cost": float(values["embedding_cost"]) if embedded else None,
+        "up_axis": UP_AXES[int(values["up_axis"])] if embedded else None,
+        "saved": None,
+    }
+
+
+def _filter_error(refusal: BaseException, parameters: Parameters) -> FilterError:
+    """The filter's own message, without pymeshlab's "Failed to apply filter" preamble; an
+    enum value the filter does not have (pymeshlab refuses it before the filter runs, without
+    naming the parameter) is said to be the template's or the up axis's."""
     message = meshio.one_line(refusal)
     if isinstance(refusal, pymeshlab.InvalidEnumException):
-        where = "template" if origin is None else f"the skeleton file {origin}: template"
-        return FilterError(f"{where} {template!r} is not one of the filter's ({message})")
+        for name in ("template", "up_axis"):
+            value = getattr(parameters, name)
+            if f"Enum '{value}' not found" in message:
+                return FilterError(f"{name} {value!r} is not one of the filter's ({message})")
+        return FilterError(message)
     marker = "Details: "
     return FilterError(message.split(marker, 1)[1] if marker in message else message)

@@ -2,11 +2,13 @@
 
 Every mesh is one `Job`, converted by `convert` wherever it runs: it writes the output mesh
 (and, in a sweep, every variant), a JSON report and a before/after picture for each output
-into the output folder, and returns the reports. A mesh that fails gets a report with
-status "failed" and the reason; the others go on. Outputs are written atomically (see
-sdstylize.meshio), so an interrupted batch leaves no half-written mesh, and `--resume`
-skips the meshes whose reports say they are done with the same input, skeleton and
-settings (the report's `key`).
+into the output folder, and returns the reports. A mesh without a skeleton file gets the
+filter's automatic skeleton, written as STEM.skeleton.json beside its output: fixed by hand if
+need be and put beside the input, it is that mesh's skeleton next time. A mesh that fails
+(one the filter finds no plausible skeleton for, say) gets a report with status "failed" and
+the reason; the others go on. Outputs are written atomically (see sdstylize.meshio), so an
+interrupted batch leaves no half-written mesh, and `--resume` skips the meshes whose reports
+say they are done with the same input, skeleton and settings (the report's `key`).
 
 Local workers are spawned processes (a fresh pymeshlab each, no state forked from the
 parent), which isolate the batch from real crashes: a worker that dies (a crash, or killed)
@@ -41,7 +43,7 @@ from .marks import MarksError, MarkSource
 from .meshio import MeshIOError
 from .params import ParameterError, Parameters
 from .report import Report, summary_csv
-from .skeleton import SkeletonError, find_skeleton
+from .skeleton import SUFFIX, SkeletonError, find_skeleton
 
 SUMMARY = "summary.csv"
 SHEET = "contact_sheet.png"
@@ -59,6 +61,7 @@ class Job:
     grid: dict[str, list[float]] = field(default_factory=dict)
     skeleton: Path | None = None
     skeleton_dirs: tuple[Path, ...] = ()
+    skeleton_hints: Path | None = None
     marks: tuple[MarkSource, ...] = ()
     target_faces: int | None = None
     proxy: str = "auto"
@@ -80,8 +83,13 @@ class Job:
     def sheet_path(self) -> Path:
         return self.out_dir / f"{self.stem}.sweep.png"
 
+    def skeleton_path(self) -> Path:
+        """Where an automatic skeleton is written (the variants of a sweep share it)."""
+        return self.out_dir / f"{self.stem}{SUFFIX}"
+
     def key(self) -> str:
-        """What the outputs depend on: the input's and skeleton's bytes and the settings."""
+        """What the outputs depend on: the input's bytes, the skeleton's (its file's, or the
+        automatic one's hints) and the settings (template and up_axis among the parameters)."""
         settings = {
             "parameters": self.parameters.as_dict(),
             "grid": self.grid,
@@ -95,9 +103,16 @@ class Job:
         digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
         digest.update(meshio.file_digest(self.input).encode())
         try:
-            skeleton = find_skeleton(self.input, self.skeleton, self.skeleton_dirs)
-            digest.update(meshio.file_digest(skeleton.path).encode())
-        except (SkeletonError, OSError):  # none found, or unreadable: the conversion says so
+            source = find_skeleton(
+                self.input, self.skeleton, self.skeleton_dirs, self.skeleton_hints
+            )
+            if source.file is not None:
+                digest.update(meshio.file_digest(source.file).encode())
+            else:
+                digest.update(b"embedded")
+                if source.hints is not None:
+                    digest.update(meshio.file_digest(source.hints).encode())
+        except (SkeletonError, OSError):  # contradictory or unreadable: the conversion says so
             digest.update(b"no skeleton")
         return digest.hexdigest()
 
@@ -115,6 +130,7 @@ def convert(job: Job, key: str | None = None) -> list[dict[str, Any]]:
         prepared = prepare(
             job.input,
             skeleton=job.skeleton,
+            skeleton_hints=job.skeleton_hints,
             marks=list(job.marks),
             target_faces=job.target_faces,
             proxy=job.proxy,  # type: ignore[arg-type]
@@ -130,6 +146,8 @@ def convert(job: Job, key: str | None = None) -> list[dict[str, Any]]:
             result.report.variant = variant.label or None
             result.report.key = key
             result.save(job.output(variant))
+            if result.report.skeleton["embedded"]:
+                result.save_skeleton(job.skeleton_path())
             if job.pictures:
                 result.picture(job.picture_path(variant))
             results.append(result)
@@ -285,7 +303,8 @@ def _finished(job: Job, key: str) -> list[Report] | None:
             report = Report.read(path)
         except (OSError, ValueError, TypeError):
             return None
-        outputs_there = all(Path(f).is_file() for f in report.files) and report.files
+        saved = [report.skeleton["saved"]] if report.skeleton.get("saved") else []
+        outputs_there = all(Path(f).is_file() for f in report.files + saved) and report.files
         if report.status != "ok" or report.key != key or not outputs_there:
             return None
         report.resumed = True

@@ -15,6 +15,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from . import batch, meshio, mlx, sweep
 from .marks import (
@@ -26,7 +27,7 @@ from .marks import (
     PickedPointsMarks,
     SphereMarks,
 )
-from .params import ParameterError, Parameters
+from .params import TEMPLATES, UP_AXES, ParameterError, Parameters
 from .proxy import AUTO_VERTICES, DEFAULT_FACES
 from .report import Report, summary_csv
 
@@ -62,27 +63,68 @@ def _single_parser() -> argparse.ArgumentParser:
         "A list of values for a parameter (--head-proportion 1.5,2,2.5,3) is a sweep: every\n"
         "combination is written as OUT-STEM.NAME-VALUE.EXT, with a contact sheet\n"
         "OUT-STEM.sweep.png. Besides OUT come OUT-STEM.report.json and the before/after\n"
-        "picture OUT-STEM.png.",
+        "picture OUT-STEM.png, the skeleton drawn over the input.\n\n"
+        "The skeleton: IN-STEM.skeleton.json beside the mesh, or --skeleton FILE; without\n"
+        "one the filter embeds its biped or quadruped template automatically, and the\n"
+        "skeleton it found is written as OUT-STEM.skeleton.json: check it in the picture,\n"
+        "fix it by hand if need be, and reuse it with --skeleton (or put it beside the mesh\n"
+        "as IN-STEM.skeleton.json). When no template fits plausibly, the filter says so:\n"
+        "pin some joints with --skeleton-hints, or set --template or --up-axis.",
     )
     parser.add_argument("input", type=Path, help="the mesh (any format pymeshlab reads)")
     parser.add_argument(
         "-o", "--output", type=Path, required=True, help="the output mesh (format by suffix)"
     )
-    parser.add_argument(
+    skeleton = _add_skeleton_group(parser)
+    skeleton.add_argument(
         "--skeleton",
         type=Path,
-        help="the skeleton file (default: IN-STEM.skeleton.json beside the mesh)",
+        metavar="FILE",
+        help="the skeleton file (default: IN-STEM.skeleton.json beside the mesh if there is "
+        "one, else the automatic skeleton)",
+    )
+    skeleton.add_argument(
+        "--skeleton-hints",
+        type=Path,
+        metavar="FILE.pp",
+        help="MeshLab picked points (Edit > PickPoints, saved as .pp) named after template "
+        "joints (pelvis, head_top, l_hand, r_toe, ...): the automatic skeleton keeps those "
+        "joints there and finds the others; not with a skeleton file",
     )
     _add_common(parser)
     return parser
+
+
+def _add_skeleton_group(parser: argparse.ArgumentParser) -> argparse._ArgumentGroup:
+    """The skeleton options; the template and up axis are filter parameters (not swept)."""
+    group = parser.add_argument_group(
+        "skeleton (a skeleton file, else the filter's automatic skeleton)"
+    )
+    group.add_argument(
+        "--template",
+        choices=TEMPLATES,
+        help="the skeleton template: auto tries both for the automatic skeleton (and takes "
+        "a skeleton file's); biped or quadruped forces one (default auto)",
+    )
+    group.add_argument(
+        "--up-axis",
+        choices=UP_AXES,
+        help="the axis the character stands along, for the automatic skeleton (default auto: "
+        "detected; write --up-axis=-Z for a negative axis)",
+    )
+    return group
 
 
 def _batch_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sdstylize batch",
         description="Convert every mesh of a folder. Each mesh gets OUTDIR/STEM.EXT, "
-        "STEM.report.json and STEM.png; the batch, summary.csv and contact_sheet.png. A mesh "
-        "that fails is reported and the batch goes on; the exit status is 1 if any failed.",
+        "STEM.report.json and STEM.png, and a mesh without a skeleton file (STEM.skeleton.json "
+        "beside it or in a --skeleton-dir) its automatic skeleton as OUTDIR/STEM.skeleton.json, "
+        "to fix and put beside the mesh; the batch, summary.csv and contact_sheet.png. A mesh "
+        "that fails (one no skeleton template fits plausibly, say: run it alone with "
+        "--skeleton-hints) is reported and the batch goes on; the exit status is 1 if any "
+        "failed.",
     )
     parser.add_argument("directory", type=Path, help="folder of meshes (not recursive)")
     parser.add_argument("-o", "--output", type=Path, required=True, help="output folder")
@@ -109,7 +151,8 @@ def _batch_parser() -> argparse.ArgumentParser:
         help=f"output format for every mesh, one of {', '.join(sorted(meshio.WRITE_SUFFIXES))} "
         "(default: each input's own)",
     )
-    parser.add_argument(
+    skeleton = _add_skeleton_group(parser)
+    skeleton.add_argument(
         "--skeleton-dir",
         type=Path,
         action="append",
@@ -133,11 +176,6 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
             metavar="VALUES",
             help=Parameters.help(name).replace("%", "%%"),
         )
-    params.add_argument(
-        "--template",
-        metavar="NAME",
-        help="the skeleton template, by the filter's name for it (default: the skeleton file's)",
-    )
     params.add_argument(
         "--use-quality-as-importance",
         action="store_true",
@@ -236,8 +274,9 @@ def _settings(
                 base[name] = values[0]
             else:
                 grid[name] = values
-        if args.template is not None:
-            base["template"] = args.template
+        for name in ("template", "up_axis"):
+            if getattr(args, name) is not None:
+                base[name] = getattr(args, name)
         base["use_quality_as_importance"] = args.use_quality_as_importance
         parameters = Parameters(**base)  # type: ignore[arg-type]
         return parameters, grid, _marks(args, parser)
@@ -301,6 +340,7 @@ def _job_for(
     suffix: str,
     skeleton: Path | None,
     skeleton_dirs: tuple[Path, ...],
+    skeleton_hints: Path | None,
 ) -> batch.Job:
     return batch.Job(
         input=source,
@@ -311,6 +351,7 @@ def _job_for(
         grid=grid,
         skeleton=skeleton,
         skeleton_dirs=skeleton_dirs,
+        skeleton_hints=skeleton_hints,
         marks=marks,
         target_faces=args.target_faces,
         proxy=args.proxy,
@@ -346,6 +387,7 @@ def _single(argv: Sequence[str]) -> int:
             out.suffix,
             args.skeleton,
             (),
+            args.skeleton_hints,
         )
         batch.plan([args.input], out.parent, lambda _: job)
     except meshio.MeshIOError as error:
@@ -395,6 +437,7 @@ def _batch(argv: Sequence[str]) -> int:
                 suffix or source.suffix.lower(),
                 None,
                 tuple(args.skeleton_dir),
+                None,
             )
 
         jobs = batch.plan(inputs, args.output, make)
@@ -449,5 +492,14 @@ def _describe(report: Report) -> str:
         f"vertices): head proportion {measured['head_proportion']:.3g} measured "
         f"(asked {asked:g}), height {measured['height']:.4g}, "
         f"{report.quality['inverted_faces']} inverted faces, "
-        f"{report.timings.get('total', 0.0):.2f} s"
+        f"{report.timings.get('total', 0.0):.2f} s; {_describe_skeleton(report.skeleton)}"
+    )
+
+
+def _describe_skeleton(skeleton: dict[str, Any]) -> str:
+    if not skeleton["embedded"]:
+        return f"{skeleton['template']} skeleton from {skeleton['file']}"
+    return (
+        f"embedded {skeleton['template']} skeleton (cost {skeleton['embedding_cost']:.2f}, "
+        f"up {skeleton['up_axis']}) written to {skeleton['saved']}"
     )

@@ -5,7 +5,8 @@ The names are the filter's keywords, so a `Parameters` maps one to one onto
 checks them against it). The filter alone checks the values: outside the MeshLab GUI its
 proportions and factors are plain floats, and it refuses a value out of its range with a
 message naming the parameter and the range (raised as sdstylize.FilterError). Python only
-checks what the filter cannot see: that a value is a number of the right kind.
+checks what the filter cannot see: that a value is a number of the right kind. The enums
+(`template`, `up_axis`) go by name: pymeshlab refuses a name the filter does not have.
 """
 
 from __future__ import annotations
@@ -14,6 +15,11 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
+
+TEMPLATES = ("auto", "biped", "quadruped")
+"""The filter's `template` enum in its order: the filter reports skeleton_template as an index."""
+UP_AXES = ("auto", "+X", "-X", "+Y", "-Y", "+Z", "-Z")
+"""The filter's `up_axis` enum in its order: the filter reports the detected axis as an index."""
 
 
 class ParameterError(ValueError):
@@ -30,8 +36,9 @@ class Parameters:
     """The filter's parameters (defaults: the filter's, which are the paper's).
 
     `Parameters.help(name)` describes each one. The ranges quoted there are the filter's, which
-    checks them when it runs. The skeleton file is not a parameter here: it belongs to the
-    mesh (see `sdstylize.api.stylize`).
+    checks them when it runs. The skeleton file and the skeleton hints are not parameters
+    here: they belong to the mesh (see `sdstylize.api.prepare`); nor are the filter's outputs
+    to files and layers (`save_skeleton_file`, `inspection_layers`), which the layer manages.
     """
 
     head_proportion: float = _help(
@@ -57,8 +64,15 @@ class Parameters:
         10.0, "weight of detail smoothing (Eq. 10), >= 0, calibrated to 25,000-vertex meshes"
     )
     w_signature: float = _help(1.0, "weight of the signature emphasis (Eq. 13), >= 0")
-    template: str | None = _help(
-        None, "the skeleton template (the filter's enum, by name); None: the skeleton file's"
+    template: str = _help(
+        "auto",
+        "the skeleton template, auto, biped or quadruped: auto embeds the better fitting one, "
+        "or takes a skeleton file's",
+    )
+    up_axis: str = _help(
+        "auto",
+        "the axis the character stands along, for the automatic skeleton: auto detects it, or "
+        "+X, -X, +Y, -Y, +Z, -Z",
     )
     use_quality_as_importance: bool = _help(
         False, "per-vertex quality weights the smoothing: 0 keeps a detail, 1 smooths it"
@@ -70,8 +84,10 @@ class Parameters:
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
                 raise ParameterError(f"{name} must be a number, not {value!r}")
             object.__setattr__(self, name, float(value))
-        if self.template is not None and not isinstance(self.template, str):
-            raise ParameterError(f"template must be a template name or None, not {self.template!r}")
+        for name, names in (("template", TEMPLATES), ("up_axis", UP_AXES)):
+            value = getattr(self, name)
+            if not isinstance(value, str):
+                raise ParameterError(f"{name} must be one of {', '.join(names)}, not {value!r}")
         if not isinstance(self.use_quality_as_importance, bool):
             raise ParameterError(
                 "use_quality_as_importance must be True or False, "
@@ -107,14 +123,15 @@ class Parameters:
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
-    def filter_kwargs(self, skeleton_file: str, template: str | None) -> dict[str, Any]:
-        """The keyword arguments of the filter call. pymeshlab takes the template enum by name
-        (and refuses one the filter does not have); None leaves the filter's default."""
-        values: dict[str, Any] = {name: getattr(self, name) for name in self.float_names()}
-        values["use_quality_as_importance"] = self.use_quality_as_importance
+    def filter_kwargs(
+        self, *, skeleton_file: str, skeleton_hints: str, save_skeleton_file: str
+    ) -> dict[str, Any]:
+        """The keyword arguments of the filter call: every parameter (pymeshlab takes the enums
+        by name) and the files; an empty skeleton_file embeds the skeleton."""
+        values: dict[str, Any] = {name: getattr(self, name) for name in self.names()}
         values["skeleton_file"] = skeleton_file
-        if template is not None:
-            values["template"] = template
+        values["skeleton_hints"] = skeleton_hints
+        values["save_skeleton_file"] = save_skeleton_file
         return values
 
     def as_received(self) -> dict[str, float]:

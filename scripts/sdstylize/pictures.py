@@ -1,8 +1,10 @@
 """The pictures of a conversion, drawn by sdstylize.render: before/after, sweep and batch sheets.
 
-The camera axes come from the skeleton (`view_axes`), so a "front" picture shows the
-character's face whichever way its model was authored. Bipeds are shown from the front in
-sweeps, quadrupeds from the side, the views in which their proportions read best.
+The camera axes come from the skeleton the filter used (`view_axes`), so a "front" picture
+shows the character's face whichever way its model was authored. The before/after draws that
+skeleton over the input: with an automatic skeleton, it is where the user sees whether the
+embedding found the limbs. Bipeds are shown from the front in sweeps, quadrupeds from the side,
+the views in which their proportions read best.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from numpy.typing import NDArray
 from PIL import Image
 
 from . import decimate, geometry, render
-from .skeleton import SkeletonFile
+from .skeleton import Skeleton
 
 BEFORE_AFTER_VIEWS: tuple[render.View, ...] = ("front", "side", "three_quarter")
 _CELL = (320, 320)
@@ -28,17 +30,18 @@ _SHEET_CELL = (256, 256)
 _DRAWN_FACES = 200_000
 
 
-def view_axes(skeleton: SkeletonFile) -> tuple[str, str]:
+def view_axes(skeleton: Skeleton) -> tuple[str, str]:
     """The renderer's (up, front) axis names: the body's axes snapped to +-X/Y/Z.
 
     The filter measures along the body's axes but does not report them, so the camera takes
     them from the joints as the filter's body_axes does (plugin/core/src/measure.cpp): up from
     the feet to the top of the body, lateral from the right shoulder (and hip) to the left.
     The character faces lateral x up, so a "front" view shows its face whichever way the model
-    was authored (the armadillo faces -Z, the procedural characters +Z). This is the layer's
-    only use of joint names; it orients pictures and measures nothing.
+    was authored (the armadillo faces -Z, the procedural characters +Z). The filter reports the
+    up axis of an embedded skeleton only, so a given one is oriented the same way. This is the
+    layer's only use of joint names; it orients pictures and measures nothing.
     """
-    j = skeleton.joints()
+    j = skeleton.joints
     if skeleton.template == "quadruped":
         paws = ("l_front_paw", "r_front_paw", "l_hind_paw", "r_hind_paw")
         feet = np.mean([j[name] for name in paws], axis=0)
@@ -76,11 +79,12 @@ def _drawable(
 def before_after(
     before: tuple[NDArray[np.float64], NDArray[np.int64]],
     after: tuple[NDArray[np.float64], NDArray[np.int64]],
-    skeleton: SkeletonFile,
+    skeleton: Skeleton,
     path: str | os.PathLike[str],
     colors: tuple[NDArray[np.float64] | None, NDArray[np.float64] | None] = (None, None),
 ) -> Path:
-    """Input on top, output below, in front, side and three-quarter views.
+    """Input on top with `skeleton` drawn over it, output below, in front, side and
+    three-quarter views.
 
     Each row is fitted to its own mesh: an SD character is much shorter than its input (the
     head keeps its size), and at a shared scale its body would be a few pixels tall. The
@@ -88,12 +92,22 @@ def before_after(
     """
     up, front = view_axes(skeleton)
     cells, labels = [], []
-    for name, mesh, rgb in zip(("before", "after"), (before, after), colors, strict=True):
+    rows = zip(
+        ("before", "after"), (before, after), colors, (skeleton.drawable(), None), strict=True
+    )
+    for name, mesh, rgb, bones in rows:
         vertices, faces, drawn_rgb = _drawable(mesh, rgb)
         for view in BEFORE_AFTER_VIEWS:
             cells.append(
                 render.render(
-                    vertices, faces, view, up=up, front=front, size=_CELL, colors=drawn_rgb
+                    vertices,
+                    faces,
+                    view,
+                    up=up,
+                    front=front,
+                    size=_CELL,
+                    colors=drawn_rgb,
+                    skeleton=bones,
                 )
             )
             labels.append(f"{name}: {view.replace('_', ' ')}")
@@ -108,14 +122,14 @@ def vertex_colors(mesh: pymeshlab.Mesh, attributes: dict[str, bool]) -> NDArray[
     return None
 
 
-def sweep_view(skeleton: SkeletonFile) -> render.View:
+def sweep_view(skeleton: Skeleton) -> render.View:
     return "side" if skeleton.template == "quadruped" else "front"
 
 
 def sweep_sheet(
     meshes: Sequence[tuple[NDArray[np.float64], NDArray[np.int64]]],
     labels: Sequence[str],
-    skeleton: SkeletonFile,
+    skeleton: Skeleton,
     path: str | os.PathLike[str],
     columns: int,
     reference: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,

@@ -26,7 +26,8 @@ import numpy as np
 import scipy.sparse as sp
 from skimage.measure import marching_cubes
 
-Template = Literal["biped", "quadruped"]
+from .skeleton import BONES, Template
+
 ArmPose = Literal["T", "A", "down"]
 
 # Width of the smooth union: two fields are blended only where they differ by less than this,
@@ -44,61 +45,6 @@ _MIN_RADIUS_IN_SPACINGS = 1.2
 _RELAX_STEPS = 8
 _RELAX_RATE = 0.5
 _MIRROR = np.array([-1.0, 1.0, 1.0])
-
-
-def _with_sides(
-    central: dict[str, tuple[str, str]], sided: dict[str, tuple[str, str]]
-) -> dict[str, tuple[str, str]]:
-    """Expand the "{s}" placeholders of the sided bones into their l_* and r_* copies."""
-    bones = dict(central)
-    for side in "lr":
-        for name, (parent, child) in sided.items():
-            bones[f"{side}_{name}"] = (parent.format(s=side), child.format(s=side))
-    return bones
-
-
-BIPED_BONES = _with_sides(
-    {
-        "spine_lower": ("pelvis", "spine"),
-        "spine_upper": ("spine", "neck"),
-        "neck": ("neck", "head"),
-        "head": ("head", "head_top"),
-    },
-    {
-        "clavicle": ("neck", "{s}_shoulder"),
-        "upper_arm": ("{s}_shoulder", "{s}_elbow"),
-        "forearm": ("{s}_elbow", "{s}_wrist"),
-        "hand": ("{s}_wrist", "{s}_hand"),
-        "hip": ("pelvis", "{s}_hip"),
-        "thigh": ("{s}_hip", "{s}_knee"),
-        "shin": ("{s}_knee", "{s}_ankle"),
-        "foot": ("{s}_ankle", "{s}_toe"),
-    },
-)
-QUADRUPED_BONES = _with_sides(
-    {
-        "spine_lower": ("pelvis", "spine"),
-        "spine_upper": ("spine", "chest"),
-        "neck": ("chest", "head"),
-        "head": ("head", "snout"),
-        "tail": ("pelvis", "tail_tip"),
-    },
-    {
-        "scapula": ("chest", "{s}_shoulder"),
-        "upper_arm": ("{s}_shoulder", "{s}_elbow"),
-        "forearm": ("{s}_elbow", "{s}_wrist"),
-        "front_foot": ("{s}_wrist", "{s}_front_paw"),
-        "hip": ("pelvis", "{s}_hip"),
-        "thigh": ("{s}_hip", "{s}_knee"),
-        "shin": ("{s}_knee", "{s}_ankle"),
-        "hind_foot": ("{s}_ankle", "{s}_hind_paw"),
-    },
-)
-BONES: dict[Template, dict[str, tuple[str, str]]] = {
-    "biped": BIPED_BONES,
-    "quadruped": QUADRUPED_BONES,
-}
-"""Per template, bone name -> (parent joint, child joint), parents before children."""
 
 
 @dataclass(frozen=True, eq=False)

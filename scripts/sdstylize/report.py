@@ -1,10 +1,11 @@
 """The report of one conversion (JSON), and the summary of a batch (CSV).
 
 A report says what was asked (the parameters, and the float32 values the filter received),
-what the filter reached (the proportions of the target skeleton), what came out (what the
-filter measured on its input and output meshes: height, head height, body width and their
-ratios), and how long each step took. Batch mode writes one per mesh and a CSV row per mesh
-from the same data.
+which skeleton was used (a file's, or embedded automatically: its template, how well it fit
+and the up axis the filter detected), what the filter reached (the proportions of the target
+skeleton), what came out (what the filter measured on its input and output meshes: height,
+head height, body width and their ratios), and how long each step took. Batch mode writes one
+per mesh and a CSV row per mesh from the same data.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from .meshio import write_bytes_atomic
 from .params import Parameters
 
 FORMAT = "sdstylize-report"
-VERSION = 1
+VERSION = 2
+"""2: `skeleton` became a section (embedded or from a file) and took in `template`."""
 Mode = Literal["direct", "decimated", "proxy"]
 
 
@@ -59,8 +61,8 @@ class Report:
     output: str | None = None
     variant: str | None = None
     mode: Mode | None = None
-    skeleton: str | None = None
-    template: str | None = None
+    skeleton: dict[str, Any] = field(default_factory=dict)
+    """embedded, file, hints, template, embedding_cost and up_axis (embedded only), saved."""
     parameters: dict[str, Any] = field(default_factory=dict)
     received: dict[str, float] = field(default_factory=dict)
     mesh: dict[str, Any] = field(default_factory=dict)
@@ -94,6 +96,8 @@ class Report:
         document = json.loads(Path(path).read_text())
         if document.get("format") != FORMAT:
             raise ValueError(f"{path} is not an sdstylize report")
+        if document.get("version") != VERSION:
+            raise ValueError(f"{path} is a version {document.get('version')} report")
         document.pop("format")
         document.pop("version")
         return cls(**document)
@@ -112,7 +116,12 @@ class Report:
             "faces": self.mesh.get("faces", ""),
         }
         row |= {f"param_{k}": self.parameters.get(k, "") for k in Parameters.names()}
+        embedded = self.skeleton.get("embedded")
         row |= {
+            "skeleton": "" if embedded is None else "embedded" if embedded else "file",
+            "skeleton_template": self.skeleton.get("template", ""),
+            "embedding_cost": self.skeleton.get("embedding_cost", ""),
+            "up_axis": self.skeleton.get("up_axis", ""),
             "achieved_head_proportion": self.achieved.get("head_proportion", ""),
             "measured_head_proportion": output.get("head_proportion", ""),
             "measured_height": output.get("height", ""),
@@ -120,6 +129,7 @@ class Report:
             "measured_body_width": output.get("body_width", ""),
             "inverted_faces": self.quality.get("inverted_faces", ""),
             "marked_faces": self.marks.get("faces", ""),
+            "time_embedding": self.timings.get("embedding", ""),
             "time_total": self.timings.get("total", ""),
             "resumed": self.resumed,
         }

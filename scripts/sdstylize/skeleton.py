@@ -1,14 +1,16 @@
-"""Skeleton files: where a mesh's skeleton is found, and what the layer reads from it.
+"""Skeletons: where a mesh's skeleton comes from, and the skeleton a conversion used.
 
-Until automatic skeleton embedding lands in the filter, every mesh needs a skeleton file in
-the "sdstylize-skeleton" JSON format. The convention is ``<mesh stem>.skeleton.json`` next to
-the mesh; an explicit path overrides it. `find_skeleton` is the one place that decides, so that
-"no skeleton given" can later mean "embed one automatically" without changing any caller.
+A mesh's skeleton is a file in the "sdstylize-skeleton" JSON format, or none: then the filter
+embeds its biped or quadruped template into the mesh itself, keeping the joints that hints (a
+MeshLab picked-points file) pin. The convention is ``<mesh stem>.skeleton.json`` beside the mesh
+(or in a skeleton folder); an explicit path overrides it. `find_skeleton` is the one place that
+decides between a file and the automatic skeleton.
 
-The filter reads and checks the file (its format, its template's joints, its fit to the mesh,
-zero-length bones) and refuses a bad one with a message naming the joint or bone, which the
-layer raises as sdstylize.FilterError. The layer reads only the template's name (to pass it
-on) and the joint positions (to orient the pictures' camera), as far as the file holds them.
+The filter reads and checks skeleton and hints files and refuses a bad one with a message naming
+the joint or bone (raised as sdstylize.FilterError), so the layer does not read them. What the
+layer knows of a skeleton it learns from the filter: every run has the filter save the skeleton
+it used (`save_skeleton_file`), embedded or given, and reads it back as a `Skeleton`, to orient
+and draw the pictures and to write it beside the output for the user to fix and reuse.
 """
 
 from __future__ import annotations
@@ -17,71 +19,148 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 SUFFIX = ".skeleton.json"
+Template = Literal["biped", "quadruped"]
 
 
 class SkeletonError(ValueError):
-    """No skeleton file for a mesh; the message says where it was looked for."""
+    """The skeleton sources contradict each other; the message says which to drop."""
+
+
+def _with_sides(
+    central: dict[str, tuple[str, str]], sided: dict[str, tuple[str, str]]
+) -> dict[str, tuple[str, str]]:
+    """Expand the "{s}" placeholders of the sided bones into their l_* and r_* copies."""
+    bones = dict(central)
+    for side in "lr":
+        for name, (parent, child) in sided.items():
+            bones[f"{side}_{name}"] = (parent.format(s=side), child.format(s=side))
+    return bones
+
+
+BIPED_BONES = _with_sides(
+    {
+        "spine_lower": ("pelvis", "spine"),
+        "spine_upper": ("spine", "neck"),
+        "neck": ("neck", "head"),
+        "head": ("head", "head_top"),
+    },
+    {
+        "clavicle": ("neck", "{s}_shoulder"),
+        "upper_arm": ("{s}_shoulder", "{s}_elbow"),
+        "forearm": ("{s}_elbow", "{s}_wrist"),
+        "hand": ("{s}_wrist", "{s}_hand"),
+        "hip": ("pelvis", "{s}_hip"),
+        "thigh": ("{s}_hip", "{s}_knee"),
+        "shin": ("{s}_knee", "{s}_ankle"),
+        "foot": ("{s}_ankle", "{s}_toe"),
+    },
+)
+QUADRUPED_BONES = _with_sides(
+    {
+        "spine_lower": ("pelvis", "spine"),
+        "spine_upper": ("spine", "chest"),
+        "neck": ("chest", "head"),
+        "head": ("head", "snout"),
+        "tail": ("pelvis", "tail_tip"),
+    },
+    {
+        "scapula": ("chest", "{s}_shoulder"),
+        "upper_arm": ("{s}_shoulder", "{s}_elbow"),
+        "forearm": ("{s}_elbow", "{s}_wrist"),
+        "front_foot": ("{s}_wrist", "{s}_front_paw"),
+        "hip": ("pelvis", "{s}_hip"),
+        "thigh": ("{s}_hip", "{s}_knee"),
+        "shin": ("{s}_knee", "{s}_ankle"),
+        "hind_foot": ("{s}_ankle", "{s}_hind_paw"),
+    },
+)
+BONES: dict[Template, dict[str, tuple[str, str]]] = {
+    "biped": BIPED_BONES,
+    "quadruped": QUADRUPED_BONES,
+}
+"""The filter's templates: bone name -> (parent joint, child joint), parents before children
+(the procedural characters are built on them; the pictures draw them)."""
 
 
 @dataclass(frozen=True)
-class SkeletonFile:
-    """A skeleton file and its template's name (the filter reads and checks the rest)."""
+class SkeletonSource:
+    """Where a mesh's skeleton comes from: its `file`, or (file None) the filter's automatic
+    embedding, with the joints named in `hints` pinned where the hints put them."""
 
-    path: Path
-    template: str | None
-    """The file's "template", or None when it has none the layer can read (the filter then
-    refuses the file, saying why)."""
+    file: Path | None = None
+    hints: Path | None = None
 
-    def joints(self) -> dict[str, NDArray[np.float64]]:
-        """The joint positions by name, for a file the filter has accepted (pictures)."""
-        document = json.loads(self.path.read_text())
-        return {name: np.asarray(p, dtype=np.float64) for name, p in document["joints"].items()}
+    @property
+    def embedded(self) -> bool:
+        return self.file is None
+
+    def describe(self) -> str:
+        if self.file is not None:
+            return f"the skeleton file {self.file}"
+        return "embedded automatically" + (f" with the hints {self.hints}" if self.hints else "")
+
+
+@dataclass(frozen=True)
+class Skeleton:
+    """A skeleton as the filter saved it (a valid skeleton file): its template and joints."""
+
+    template: Template
+    joints: dict[str, NDArray[np.float64]]
+    text: str
+    """The file the filter wrote, verbatim: what `Result.save_skeleton` writes."""
+
+    @classmethod
+    def parse(cls, text: str) -> Skeleton:
+        document = json.loads(text)
+        joints = {name: np.asarray(p, dtype=np.float64) for name, p in document["joints"].items()}
+        return cls(document["template"], joints, text)
+
+    def drawable(self) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """The joints (J, 3) and the bones as joint-index pairs (B, 2), for the renderer."""
+        names = list(self.joints)
+        bones = [(names.index(a), names.index(b)) for a, b in BONES[self.template].values()]
+        return np.array([self.joints[n] for n in names]), np.array(bones, dtype=np.int64)
 
 
 def find_skeleton(
     mesh_path: str | os.PathLike[str] | None,
     skeleton: str | os.PathLike[str] | None = None,
     search_dirs: tuple[Path, ...] = (),
-) -> SkeletonFile:
+    hints: str | os.PathLike[str] | None = None,
+) -> SkeletonSource:
     """The skeleton of a mesh: `skeleton` if given, else ``<stem>.skeleton.json`` beside the
-    mesh or in one of `search_dirs`.
+    mesh or in one of `search_dirs`, else the automatic one (pinned by `hints`, if given).
 
-    Raises SkeletonError when there is none. (When the filter can embed a skeleton itself,
-    this is where "none found" will turn into "automatic".)
+    Hints only make sense for the automatic skeleton (the filter would ignore them next to a
+    file), so hints with a skeleton file, given or found, raise SkeletonError rather than
+    leave one of them unused.
     """
+    hints_path = None if hints is None else Path(hints).resolve()
     if skeleton is not None:
-        return read_skeleton(skeleton)
+        if hints_path is not None:
+            raise SkeletonError(
+                f"the skeleton hints {hints_path} are for the automatic skeleton, and the "
+                f"skeleton file {skeleton} gives the whole skeleton: give only one of them"
+            )
+        return SkeletonSource(file=Path(skeleton).resolve())
     if mesh_path is None:
-        raise SkeletonError(
-            "no skeleton for an in-memory mesh: pass skeleton=PATH (a .skeleton.json file); "
-            "automatic skeleton embedding is not available yet"
-        )
+        return SkeletonSource(hints=hints_path)
     mesh_path = Path(mesh_path)
     candidates = [mesh_path.with_name(mesh_path.stem + SUFFIX)]
     candidates += [Path(d) / (mesh_path.stem + SUFFIX) for d in search_dirs]
     for candidate in candidates:
         if candidate.is_file():
-            return read_skeleton(candidate)
-    raise SkeletonError(
-        f"no skeleton for {mesh_path}: looked for {', '.join(map(str, candidates))}; put the "
-        f"character's skeleton there or pass it explicitly (--skeleton FILE); automatic "
-        "skeleton embedding is not available yet"
-    )
-
-
-def read_skeleton(path: str | os.PathLike[str]) -> SkeletonFile:
-    """The skeleton file at `path` and its template's name. A file that cannot be read, or
-    has no template, is left for the filter to refuse with the reason."""
-    path = Path(path)
-    try:
-        document: Any = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError):
-        document = None
-    template = document.get("template") if isinstance(document, dict) else None
-    return SkeletonFile(path.resolve(), template if isinstance(template, str) else None)
+            if hints_path is not None:
+                raise SkeletonError(
+                    f"the skeleton hints {hints_path} are for the automatic skeleton, but "
+                    f"{mesh_path} has the skeleton file {candidate}: move or rename that file "
+                    "to embed the skeleton with the hints, or leave the hints out to use it"
+                )
+            return SkeletonSource(file=candidate.resolve())
+    return SkeletonSource(hints=hints_path)

@@ -113,8 +113,9 @@ def write_sheet(
     grid: Mapping[str, Sequence[float]],
     path: Path,
 ) -> Path:
-    """The sweep's contact sheet. A one-parameter sweep starts with the input; a grid is
-    laid out as rows of the fastest-varying parameter."""
+    """The sweep's contact sheet, oriented by the skeleton the filter used (the variants
+    share it: the sweepable parameters do not change the skeleton). A one-parameter sweep
+    starts with the input; a grid is laid out as rows of the fastest-varying parameter."""
     meshes = [(r.mesh.vertex_matrix(), r.mesh.face_matrix()) for r in results]
     labels = [r.report.variant or "output" for r in results]
     columns = sweep_columns(grid)
@@ -123,4 +124,4 @@ def write_sheet(
         source = prepared.input_mesh
         reference = (source.vertex_matrix(), source.face_matrix())
         columns += 1
-    return pictures.sweep_sheet(meshes, labels, prepared.skeleton, path, columns, reference)
+    return pictures.sweep_sheet(meshes, labels, results[0].skeleton, path, columns, reference)
