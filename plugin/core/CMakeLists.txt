@@ -8,6 +8,7 @@ add_library(sdstylize_core STATIC
   src/embedding_orientation.cpp
   src/embedding_placement.cpp
   src/embedding_search.cpp
+  src/energy_solve.cpp
   src/energy_terms.cpp
   src/laplacian.cpp
   src/measure.cpp

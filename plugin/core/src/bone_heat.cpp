@@ -13,18 +13,20 @@
 
 namespace sds {
 
-BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& skeleton,
-                           const TriangleBVH& bvh, const BoneHeatOptions& options) {
+BoneVisibility bone_visibility(const Vertices& V, const Faces& F, const Skeleton& skeleton,
+                               const TriangleBVH& bvh) {
   const int n = static_cast<int>(V.rows());
   const int m = skeleton.layout->bone_count();
   const double diagonal = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
   const double min_distance = 1e-6 * diagonal;
-  constexpr double kTie = 1e-9;   // relative distance difference still counted as a tie
+  constexpr double kTie = 1e-9;       // relative distance difference still counted as a tie
   constexpr double kCone = 0.5;       // cos 60 degrees
   constexpr double kConeReach = 2.0;  // how much farther a bone in the cone may be
 
   if (m > 32) throw Error("internal: bone heat supports at most 32 bones");
   const int head = skeleton.layout->head_bone;
+  BoneVisibility result;
+  result.bone_count = m;
   int component_count = 0;
   const Eigen::VectorXi component = vertex_components(n, F, &component_count);
 
@@ -32,13 +34,20 @@ BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& sk
   Vertices normal = Vertices::Zero(n, 3);
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const Eigen::Vector3d a = V.row(F(f, 0));
-    const Eigen::Vector3d c = (Eigen::Vector3d(V.row(F(f, 1))) - a).cross(Eigen::Vector3d(V.row(F(f, 2))) - a);
+    const Eigen::Vector3d c =
+        (Eigen::Vector3d(V.row(F(f, 1))) - a).cross(Eigen::Vector3d(V.row(F(f, 2))) - a);
     for (int k = 0; k < 3; ++k) normal.row(F(f, k)) += c.transpose();
   }
 
   // Nearest visible bones of each vertex; ties stored per vertex as a bitmask.
-  std::vector<double> visible_distance(n, 0.0), any_distance(n, 0.0);
-  std::vector<unsigned> visible_mask(n, 0u), any_mask(n, 0u);
+  std::vector<double>& visible_distance = result.visible_distance;
+  std::vector<double>& any_distance = result.nearest_distance;
+  std::vector<unsigned>& visible_mask = result.visible;
+  std::vector<unsigned>& any_mask = result.nearest;
+  visible_distance.assign(n, 0.0);
+  any_distance.assign(n, 0.0);
+  visible_mask.assign(n, 0u);
+  any_mask.assign(n, 0u);
 #pragma omp parallel for schedule(dynamic, 256)
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d v = V.row(i);
@@ -97,30 +106,43 @@ BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& sk
     visible_mask[i] = mask;
     visible_distance[i] = std::max(best, min_distance);
   }
-
-  BoneHeat result;
   std::vector<char> component_sees(component_count, 0);
   for (int i = 0; i < n; ++i)
     if (component[i] >= 0 && visible_mask[i]) component_sees[component[i]] = 1;
   result.fallback_components =
       static_cast<int>(std::count(component_sees.begin(), component_sees.end(), 0));
+  result.detached.resize(n);
+  for (int i = 0; i < n; ++i)
+    result.detached[i] = component[i] < 0 || !component_sees[component[i]];
+  return result;
+}
+
+BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const SparseMatrix& star,
+                           const BoneVisibility& visibility, SparseCholesky& solver,
+                           const BoneHeatOptions& options) {
+  const int n = static_cast<int>(V.rows());
+  const int m = visibility.bone_count;
+  const std::vector<unsigned>& visible_mask = visibility.visible;
+  const std::vector<unsigned>& any_mask = visibility.nearest;
+  BoneHeat result;
+  result.fallback_components = visibility.fallback_components;
+  result.detached = visibility.detached;
 
   // Heat H and source p per vertex: visible nearest bones, or the fallbacks described above.
-  const SparseMatrix C = cotangent_stiffness(V, F);
+  SparseMatrix A = cotangent_stiffness(V, F, star);  // becomes C + H
   const Eigen::VectorXd area = barycentric_areas(V, F);
   const double mean_area = area.sum() / std::max(1, n);
   Eigen::VectorXd heat = Eigen::VectorXd::Zero(n);
   Eigen::MatrixXd source = Eigen::MatrixXd::Zero(n, m);
-  result.detached.assign(n, 0);
   for (int i = 0; i < n; ++i) {
-    result.detached[i] = component[i] < 0 || !component_sees[component[i]];
     // Loose: no non-degenerate face, so no diffusion reaches it; it must take a bone itself.
-    const bool loose = !(C.coeff(i, i) > 0);
+    double& diagonal = A.coeffRef(i, i);
+    const bool loose = !(diagonal > 0);
     unsigned mask = visible_mask[i];
-    double d = visible_distance[i];
-    if (component[i] < 0 || !component_sees[component[i]] || (loose && !mask)) {
+    double d = visibility.visible_distance[i];
+    if (result.detached[i] || (loose && !mask)) {
       mask = any_mask[i];
-      d = any_distance[i];
+      d = visibility.nearest_distance[i];
     }
     if (!mask) {
       ++result.hidden_vertices;
@@ -128,36 +150,55 @@ BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& sk
     }
     const double a = loose ? mean_area : area[i];
     heat[i] = a * options.heat / (d * d);
+    diagonal += heat[i];
     const int ties = __builtin_popcount(mask);
     for (int j = 0; j < m; ++j)
       if (mask & (1u << j)) source(i, j) = heat[i] / ties;
   }
 
-  SparseMatrix H(n, n);
-  H.setIdentity();
-  H.diagonal() = heat;
-  const SparseMatrix A = C + H;
-  SparseCholesky solver;
   solver.factor(A, "bone heat");
   const Eigen::MatrixXd W = solver.solve(source);
 
   // Soft threshold: max(w - cut, 0), renormalised. A hard cut would make the weights jump by
   // the cut where they cross it, and the targets with them by cut * (difference of the bones'
   // targets): a 1% neck weight on a camel's lip, unscaled head against a shrunk neck, folds it.
-  std::vector<Eigen::Triplet<double>> t;
-  t.reserve(static_cast<size_t>(n) * 4);
+  // Rows of the weights in place, in parallel (one row per vertex, its bones in order).
+  WeightMatrix& weights = result.weights;
+  weights.resize(n, m);
+  int* start = weights.outerIndexPtr();
+  bool finite = true;
+#pragma omp parallel for schedule(static) reduction(&& : finite)
+  for (int i = 0; i < n; ++i) {
+    int count = 0;
+    for (int j = 0; j < m; ++j) count += W(i, j) > options.min_weight;
+    start[i + 1] = count;
+    finite = finite && count > 0;
+  }
+  if (!finite)
+    throw Error(
+        "the bone weights are not finite (the heat solve failed); check the mesh for "
+        "isolated or duplicated parts");
+  for (int i = 0; i < n; ++i) start[i + 1] += start[i];
+  weights.resizeNonZeros(start[n]);
+#pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
     double sum = 0.0;
     for (int j = 0; j < m; ++j) sum += std::max(W(i, j) - options.min_weight, 0.0);
-    if (!(sum > 0))
-      throw Error("the bone weights are not finite (the heat solve failed); check the mesh for "
-                  "isolated or duplicated parts");
+    int k = start[i];
     for (int j = 0; j < m; ++j)
-      if (W(i, j) > options.min_weight) t.emplace_back(i, j, (W(i, j) - options.min_weight) / sum);
+      if (W(i, j) > options.min_weight) {
+        weights.innerIndexPtr()[k] = j;
+        weights.valuePtr()[k++] = (W(i, j) - options.min_weight) / sum;
+      }
   }
-  result.weights.resize(n, m);
-  result.weights.setFromTriplets(t.begin(), t.end());
   return result;
+}
+
+BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& skeleton,
+                           const TriangleBVH& bvh, const BoneHeatOptions& options) {
+  SparseCholesky solver;
+  return bone_heat_weights(V, F, vertex_star(static_cast<int>(V.rows()), F),
+                           bone_visibility(V, F, skeleton, bvh), solver, options);
 }
 
 }  // namespace sds

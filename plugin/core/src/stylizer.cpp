@@ -2,12 +2,14 @@
 #include "sdstylize/stylizer.h"
 
 #include "sdstylize/bvh.h"
+#include "sdstylize/energy_solve.h"
 #include "sdstylize/laplacian.h"
 
 #include <Eigen/SparseCholesky>
 
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <sstream>
 
 namespace sds {
@@ -33,13 +35,6 @@ void check_weight(const char* name, double value) {
   throw Error(s.str());
 }
 
-SparseMatrix diagonal(const Eigen::VectorXd& d) {
-  SparseMatrix D(d.size(), d.size());
-  D.setIdentity();
-  D.diagonal() = d;
-  return D;
-}
-
 Eigen::VectorXd mask_vector(const std::vector<char>& mask) {
   Eigen::VectorXd v(mask.size());
   for (size_t i = 0; i < mask.size(); ++i) v[i] = mask[i] ? 1.0 : 0.0;
@@ -59,12 +54,14 @@ void check_term_weights(const TermWeights& w) {
   check_weight("w_smooth", w.smooth);
   check_weight("w_signature", w.signature);
   if (!(w.proportion > 0.0))
-    throw Error("w_proportion must be positive: the body proportion term (Eq. 5) is the only "
-                "one that holds every vertex");
+    throw Error(
+        "w_proportion must be positive: the body proportion term (Eq. 5) is the only "
+        "one that holds every vertex");
 }
 
 void check_emphasis(double stretch, double enlarge) {
-  for (const auto& [name, value] : {std::pair{"stretch_factor", stretch}, {"enlarge_factor", enlarge}})
+  for (const auto& [name, value] :
+       {std::pair{"stretch_factor", stretch}, {"enlarge_factor", enlarge}})
     if (!(std::isfinite(value) && value >= 0.0 && value <= 10.0)) {
       std::ostringstream s;
       s << name << " = " << value << " is outside its range [0, 10]";
@@ -80,6 +77,27 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   check_term_weights(setup_.weights);
   if (!(std::isfinite(setup_.head_radius) && setup_.head_radius >= 0.0))
     throw Error("head_radius must be 0 (fit it) or a positive length");
+  iterative_ = setup_.energy_solve == EnergySolve::Iterative ||
+               (setup_.energy_solve == EnergySolve::Automatic && n > kIterativeSolveVertices);
+
+  // What needs only the connectivity runs beside the diagnosis and the visibility: the
+  // one-ring pattern and its symbolic analysis (the bone heat's, and the preconditioner's of
+  // the iterative solve), the two-ring pattern of A and its analysis for the direct solve, and
+  // the BVH. Faces with bad indices are left to diagnose_mesh to report.
+  SparseCholesky one_ring;
+  std::shared_future<SparseMatrix> star;
+  std::future<void> one_ring_analysis, energy_analysis;
+  std::future<TriangleBVH> bvh_build;
+  if (n > 0 && F.size() > 0 && F.minCoeff() >= 0 && F.maxCoeff() < n) {
+    star = std::async(std::launch::async, [&] { return vertex_star(n, F); }).share();
+    one_ring_analysis = std::async(std::launch::async, [&, star] { one_ring.analyze(star.get()); });
+    if (!iterative_)
+      energy_analysis = std::async(std::launch::async, [&, star] {
+        A_ = two_ring_pattern(star.get());
+        solver_.analyze(A_);
+      });
+    bvh_build = std::async(std::launch::async, [&] { return TriangleBVH(V, F); });
+  }
   diagnosis_ = diagnose_mesh(V, F);
   if (!setup_.skeleton.layout) throw Error("internal: no skeleton");
   check_skeleton_fits_mesh(setup_.skeleton, V);
@@ -88,8 +106,9 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   if (setup_.smoothing_weight.size() == 0) setup_.smoothing_weight.setOnes(n);
   if (setup_.smoothing_weight.size() != n) throw Error("internal: smoothing weight per vertex");
   if (!setup_.smoothing_weight.allFinite() || setup_.smoothing_weight.minCoeff() < 0.0)
-    throw Error("the per-vertex importance (vertex quality) must be finite and >= 0: 0 keeps a "
-                "detail, 1 smooths it as usual");
+    throw Error(
+        "the per-vertex importance (vertex quality) must be finite and >= 0: 0 keeps a "
+        "detail, 1 smooths it as usual");
 
   const MeshDiagnosis& d = diagnosis_;
   if (d.component_count > 1)
@@ -108,13 +127,8 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
     warnings_.push_back(count_text(d.unreferenced_vertex_count, "unreferenced vertices") +
                         " follow their nearest bone");
 
-  const TriangleBVH bvh(V, F);
-  BoneHeat heat = bone_heat_weights(V, F, setup_.skeleton, bvh);
-  hidden_count_ = heat.hidden_vertices;
-  if (heat.hidden_vertices > 0)
-    warnings_.push_back(count_text(heat.hidden_vertices, "vertices") +
-                        " see no bone; their weights come from their neighbours");
-  rig_ = bind_rig(V, setup_.skeleton, std::move(heat.weights), setup_.head_radius);
+  const TriangleBVH bvh = bvh_build.get();
+  const BoneVisibility visibility = bone_visibility(V, F, setup_.skeleton, bvh);
   // Detached parts follow their bones: components that see no bone, and small separate parts
   // (eyes, teeth: under kSmallPart of the area). No sphere, capsule or smoothing term reshapes
   // them sensibly: the head sphere would flatten an eyeball onto the skull, smoothing shrink it.
@@ -122,15 +136,28 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   Eigen::VectorXd part_area = Eigen::VectorXd::Zero(std::max(1, diagnosis_.component_count));
   for (int i = 0; i < n; ++i)
     if (diagnosis_.vertex_component[i] >= 0) part_area[diagnosis_.vertex_component[i]] += area[i];
+  std::vector<char> detached(n, 0);
   for (int i = 0; i < n; ++i) {
     const int c = diagnosis_.vertex_component[i];
-    const bool small = c >= 0 && diagnosis_.component_count > 1 &&
-                       part_area[c] < kSmallPart * part_area.sum();
-    if (heat.detached[i] || small) {
-      rig_.head_vertices[i] = rig_.limb_vertices[i] = 0;
-      setup_.smoothing_weight[i] = 0;
-    }
+    const bool small =
+        c >= 0 && diagnosis_.component_count > 1 && part_area[c] < kSmallPart * part_area.sum();
+    detached[i] = visibility.detached[i] || small;
+    if (detached[i]) setup_.smoothing_weight[i] = 0;
   }
+  const TermWeights& w = setup_.weights;
+  const double reference_edge = std::sqrt(2.0 * area.sum() / (std::sqrt(3.0) * kSmoothingVertices));
+  const double scale = std::pow(reference_edge / mean_edge_length(V, star.get()), 4);
+  smooth_ = w.smooth * scale * setup_.smoothing_weight;
+  one_ring_analysis.get();
+
+  BoneHeat heat = bone_heat_weights(V, F, star.get(), visibility, one_ring);
+  hidden_count_ = heat.hidden_vertices;
+  if (heat.hidden_vertices > 0)
+    warnings_.push_back(count_text(heat.hidden_vertices, "vertices") +
+                        " see no bone; their weights come from their neighbours");
+  rig_ = bind_rig(V, setup_.skeleton, std::move(heat.weights), setup_.head_radius);
+  for (int i = 0; i < n; ++i)
+    if (detached[i]) rig_.head_vertices[i] = rig_.limb_vertices[i] = 0;
   marks_ = marked_bones(rig_, setup_.marked);
   for (char m : setup_.marked) marked_count_ += m ? 1 : 0;
   axes_ = body_axes(setup_.skeleton);
@@ -139,20 +166,35 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   times_.weights = clock.lap();
 
   // A = w_p I + w_fH D_H + w_fL D_L + w_a D_a + w_s L^T W L (normal equations of Eq. 14).
-  const TermWeights& w = setup_.weights;
-  L_ = uniform_laplacian(n, F);
-  const double reference_edge =
-      std::sqrt(2.0 * surface_area(V, F) / (std::sqrt(3.0) * kSmoothingVertices));
-  const double scale = std::pow(reference_edge / mean_edge_length(V, F), 4);
-  smooth_ = w.smooth * scale * setup_.smoothing_weight;
-  data_ = w.proportion * Eigen::VectorXd::Ones(n) + w.head_sphere * mask_vector(rig_.head_vertices) +
-          w.limb_capsule * mask_vector(rig_.limb_vertices) + w.signature * mask_vector(setup_.marked);
+  L_ = uniform_laplacian(star.get());
   Lt_ = L_.transpose();
-  A_ = SparseMatrix(Lt_ * diagonal(smooth_) * L_) + diagonal(data_);
-  times_.assembly = clock.lap();
-
-  solver_.factor(A_, "energy (Eq. 14)");
-  times_.factor = clock.lap();
+  data_ =
+      w.proportion * Eigen::VectorXd::Ones(n) + w.head_sphere * mask_vector(rig_.head_vertices) +
+      w.limb_capsule * mask_vector(rig_.limb_vertices) + w.signature * mask_vector(setup_.marked);
+  if (iterative_) {
+    // A itself is still needed, for CG's products and the fold repair: assemble it while the
+    // preconditioner's C is factored (on the bone heat's analysis: same one-ring pattern).
+    // Not beside the bone heat's factorization with the masks guessed: two factorizations at
+    // once, each with its BLAS threads, take longer than one after the other.
+    auto assembly = std::async(std::launch::async, [&] {
+      A_ = two_ring_pattern(star.get());
+      fill_smoothing_matrix(L_, Lt_, smooth_, data_, A_);
+    });
+    EnergyPreconditioner M = energy_preconditioner(star.get(), smooth_, data_);
+    preconditioner_scale_ = std::move(M.scale);
+    times_.assembly = clock.lap();
+    one_ring.factor(M.C, "energy preconditioner (Eq. 14)");
+    preconditioner_ = one_ring.float_factor();
+    assembly.get();
+    times_.factor = clock.lap();
+  } else {
+    energy_analysis.get();
+    fill_smoothing_matrix(L_, Lt_, smooth_, data_, A_);
+    times_.assembly = clock.lap();
+    solver_.factor(A_, "energy (Eq. 14)");
+    solver_.make_simplicial();  // re-solves: 9.6 ms against 12 ms at 26k vertices
+    times_.factor = clock.lap();
+  }
 }
 
 StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
@@ -164,8 +206,9 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   const PosedBones pose = pose_bones(rig_, r.target, marks_, p.stretch);
   r.posed = pose.skeleton;
   if (marked_count_ == 0 && (p.stretch > 0 || p.enlarge > 0))
-    r.warnings.push_back("stretch_factor / enlarge_factor have no effect: no faces are selected "
-                         "(select the signature feature's faces first)");
+    r.warnings.push_back(
+        "stretch_factor / enlarge_factor have no effect: no faces are selected "
+        "(select the signature feature's faces first)");
 
   const TermWeights& w = setup_.weights;
   const int n = static_cast<int>(setup_.V.rows());
@@ -178,8 +221,22 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
     if (rig_.limb_vertices[i]) b.row(i) += w.limb_capsule * limb.row(i);
     if (setup_.marked[i]) b.row(i) += w.signature * signature.row(i);
   }
-  Eigen::MatrixXd X = solver_.solve(b);
-  r.relative_residual = (A_ * X - b).norm() / std::max(b.norm(), 1e-300);
+  Eigen::MatrixXd X;
+  if (iterative_) {
+    // Start from the targets' own weighted mean, A's solution without the smoothing.
+    X = data_.cwiseInverse().asDiagonal() * b;
+    const CgReport cg = preconditioned_cg(A_, preconditioner_, preconditioner_scale_, b, X,
+                                          kCgTolerance, kCgMaxIterations);
+    r.cg_iterations = cg.iterations;
+    if (!cg.converged)
+      r.warnings.push_back("the iterative solve stopped at a relative residual of " +
+                           std::to_string(cg.residual));
+  } else {
+    X = solver_.solve(b);
+  }
+  Eigen::MatrixXd AX;
+  symmetric_product(A_, X, AX);
+  r.relative_residual = (AX - b).norm() / std::max(b.norm(), 1e-300);
   r.repaired_faces = repair_folds(X, b);
   r.V = X;
   r.times = times_;
@@ -195,16 +252,21 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most
   const Faces& F = setup_.F;
   const int n = static_cast<int>(X.rows());
+  std::vector<char> flipped(F.rows());
   auto inverted = [&] {
-    std::vector<int> faces;
-    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int m = static_cast<int>(F.rows());
+#pragma omp parallel for schedule(static)
+    for (int f = 0; f < m; ++f) {
       auto normal = [&](const auto& P) {
         const Eigen::Vector3d a = P.row(F(f, 0));
-        return Eigen::Vector3d((Eigen::Vector3d(P.row(F(f, 1))) - a)
-                                   .cross(Eigen::Vector3d(P.row(F(f, 2))) - a));
+        return Eigen::Vector3d(
+            (Eigen::Vector3d(P.row(F(f, 1))) - a).cross(Eigen::Vector3d(P.row(F(f, 2))) - a));
       };
-      if (normal(setup_.V).dot(normal(X)) < 0) faces.push_back(static_cast<int>(f));
+      flipped[f] = normal(setup_.V).dot(normal(X)) < 0;
     }
+    std::vector<int> faces;
+    for (int f = 0; f < m; ++f)
+      if (flipped[f]) faces.push_back(f);
     return faces;
   };
   std::vector<int> faces = inverted();

@@ -5,6 +5,9 @@
 
 #include "sdstylize/bvh.h"
 #include "sdstylize/skeleton.h"
+#include "sdstylize/sparse_cholesky.h"
+
+#include <vector>
 
 namespace sds {
 
@@ -20,13 +23,34 @@ struct BoneHeatOptions {
 };
 
 struct BoneHeat {
-  WeightMatrix weights;       // n x bones, non-negative, rows sum to 1
-  int hidden_vertices = 0;    // vertices that see no bone (their weights diffuse in)
+  WeightMatrix weights;         // n x bones, non-negative, rows sum to 1
+  int hidden_vertices = 0;      // vertices that see no bone (their weights diffuse in)
   int fallback_components = 0;  // components that see no bone at all: nearest bone used
   /// Vertices of those components and unreferenced vertices: parts outside the body (eyes,
   /// accessories) that should follow their bone rather than be reshaped.
   std::vector<char> detached;
 };
+
+/// Which bones each vertex sees (the first half of bone_heat_weights, and most of its time).
+struct BoneVisibility {
+  int bone_count = 0;
+  /// Per vertex, as bitmasks of bones (ties share): the nearest visible bones after the cone
+  /// preference and head rule, and the nearest bones regardless of visibility; with distances.
+  std::vector<unsigned> visible, nearest;
+  std::vector<double> visible_distance, nearest_distance;
+  int fallback_components = 0;  // components in which no vertex sees a bone
+  std::vector<char> detached;   // their vertices and unreferenced ones (as BoneHeat::detached)
+};
+
+BoneVisibility bone_visibility(const Vertices& V, const Faces& F, const Skeleton& skeleton,
+                               const TriangleBVH& bvh);
+
+/// The heat solve of bone_heat_weights on the mesh's vertex_star pattern. `solver` may have
+/// been analysed on `star` beforehand (the stylizer does it while the visibility runs, and
+/// factors its own one-ring matrices with the same analysis afterwards).
+BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const SparseMatrix& star,
+                           const BoneVisibility& visibility, SparseCholesky& solver,
+                           const BoneHeatOptions& options = {});
 
 /// Solves (C + M H) w_j = M H p_j for every bone j with one factorization: C the cotangent
 /// stiffness, M the vertex areas (this form does not depend on the mesh's scale), H_ii = c/d^2

@@ -32,6 +32,24 @@ constexpr double kSmoothingVertices = 25000.0;
 /// Separate parts smaller than this share of the surface (eyes, teeth) follow their bones only.
 constexpr double kSmallPart = 0.01;
 
+/// Above this many vertices the energy is solved by preconditioned CG (EnergySolve::Iterative),
+/// below it by a direct factorization of A.
+constexpr int kIterativeSolveVertices = 150000;
+
+/// CG stops at this relative residual |A x - b| / |b| per coordinate: the positions are then
+/// within 4e-9 of the bounding-box diagonal of the direct solve's (104k vertices; 0.4 times the
+/// residual), far below anything visible. Each decade costs about 1.5 iterations.
+constexpr double kCgTolerance = 1e-8;
+constexpr int kCgMaxIterations = 300;
+
+/// How the normal equations of Eq. 14 are solved (docs/algorithm.md, section 7).
+enum class EnergySolve {
+  Automatic,  // Direct up to kIterativeSolveVertices, Iterative above
+  Direct,     // supernodal Cholesky of A (two-ring): a re-solve is two triangular solves
+  Iterative,  // CG preconditioned by a one-ring factorization: cheaper to set up, and in
+              // memory, on large meshes; a re-solve costs the iterations
+};
+
 /// Everything the factorization depends on. Changing any of it means a new Stylizer.
 struct StylizeSetup {
   Vertices V;
@@ -41,6 +59,7 @@ struct StylizeSetup {
   Eigen::VectorXd smoothing_weight;  // w_i of Eq. 10, >= 0 (empty: all 1)
   TermWeights weights;
   double head_radius = 0.0;  // > 0 replaces the fitted head sphere radius
+  EnergySolve energy_solve = EnergySolve::Automatic;
 };
 
 /// What a re-solve may change: the factorization is reused.
@@ -53,20 +72,21 @@ struct StylizeParameters {
 /// Seconds spent per phase.
 struct PhaseTimes {
   double weights = 0;   // visibility + bone heat + binding
-  double assembly = 0;  // Laplacians and the normal matrix
-  double factor = 0;    // Cholesky factorization
+  double assembly = 0;  // Laplacians and the normal matrix (and the CG preconditioner)
+  double factor = 0;    // Cholesky factorization (of A, or of the CG preconditioner)
   double solve = 0;     // targets, right-hand sides and the three solves
 };
 
 struct StylizeResult {
-  Vertices V;                            // the SD mesh, same connectivity
-  TargetSkeleton target;                 // Eq. 1 target skeleton S'
-  Skeleton posed;                        // S' with the signature stretch
+  Vertices V;                             // the SD mesh, same connectivity
+  TargetSkeleton target;                  // Eq. 1 target skeleton S'
+  Skeleton posed;                         // S' with the signature stretch
   SkeletonProportions input_proportions;  // Eq. 1 sums of the input skeleton
   MeshProportions measured_input, measured_output;
   int inverted_faces = 0;        // folds left in the output (faces turned by over 90 degrees)
   int repaired_faces = 0;        // folds of the solve that the local repair removed
   double relative_residual = 0;  // |A x - b| / |b| of the solve
+  int cg_iterations = 0;         // iterations of the iterative solve (0: direct)
   PhaseTimes times;              // weights/assembly/factor of the setup, solve of this call
   std::vector<std::string> warnings;
 };
@@ -103,12 +123,16 @@ class Stylizer {
   MarkedBones marks_;
   BodyAxes axes_;
   MeshProportions measured_input_;
-  double body_width_ = 0;  // Eq. 1's body width: the torso's on the mesh, at least the shoulders'
+  double body_width_ = 0;   // Eq. 1's body width: the torso's on the mesh, at least the shoulders'
   SparseMatrix L_, Lt_;     // uniform Laplacian of Eq. 10, and its transpose
   Eigen::VectorXd smooth_;  // per-vertex weight of Eq. 10 (w_s w_i (l / h)^4)
   Eigen::VectorXd data_;    // per-vertex weight of the position terms
   SparseMatrix A_;
-  SparseCholesky solver_;
+  bool iterative_ = false;
+  SparseCholesky solver_;  // direct: A's factorization
+  // Iterative: the CG preconditioner M^-1 = C^-1 diag(scale) C^-1 (energy_solve.h).
+  FloatCholeskyFactor preconditioner_;
+  Eigen::VectorXd preconditioner_scale_;
   int marked_count_ = 0;
   int hidden_count_ = 0;
   std::vector<std::string> warnings_;
