@@ -292,18 +292,25 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       progress(cb, 5, "SD Stylization: embedding the skeleton");
       auto found =
           std::make_shared<sds::Embedding>(sds::embed_skeleton(setup.V, setup.F, embedding));
-      if (!found->plausible())
+      // With hints the user has said where joints are: a costly fit is theirs to judge (in
+      // the inspection layers), not refused; without, it is almost surely wrong.
+      if (!found->plausible() && embedding.pinned.empty()) {
+        const bool biped = found->skeleton.layout->name == "biped";
         throw MLException(
-            QString(
-                "SD Stylization: no plausible %1 skeleton fits this mesh (embedding cost %2, above "
-                "%3): "
-                "give some joints as hints (Edit > PickPoints, points named after the template's "
-                "joints such as pelvis, head, l_hand, r_toe, saved as a .pp file in "
-                "skeleton_hints), "
-                "set template or up_axis, or give a skeleton_file")
+            QString("SD Stylization: no plausible %1 skeleton fits this mesh (embedding cost %2, "
+                    "above %3): give some joints as hints (Edit > PickPoints, points named after "
+                    "the template's joints such as %4, saved as a .pp file in skeleton_hints), "
+                    "set template or up_axis, or give a skeleton_file")
                 .arg(QString::fromStdString(found->skeleton.layout->name))
                 .arg(found->cost, 0, 'g', 3)
-                .arg(sds::kImplausibleEmbeddingCost));
+                .arg(sds::kImplausibleEmbeddingCost)
+                .arg(biped ? "pelvis, head, l_hand, r_toe" : "pelvis, chest, snout, l_front_paw"));
+      }
+      if (!found->plausible())
+        found->notes.push_back("the skeleton fitted to the hints costs " +
+                               QString::number(found->cost, 'g', 3).toStdString() + ", above the " +
+                               QString::number(sds::kImplausibleEmbeddingCost).toStdString() +
+                               " of a plausible one: check it (inspection_layers)");
       setup.skeleton = found->skeleton;
       cached_embedding_ = found;
     }
