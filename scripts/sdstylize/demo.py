@@ -1,9 +1,11 @@
 """`make demo`: stylize the sample characters into out/ with before/after pictures.
 
 The samples are the ones `make setup` fetched and generated (build/samples): the procedural
-humanoid and quadruped with their exact skeletons, and CGAL's Armadillo and camel with the
-skeletons the project ships (data/skeletons). Each gets its SD mesh, its report and a
-before/after picture; out/index.png puts all the pictures on one sheet.
+humanoid and quadruped with their exact skeletons, CGAL's Armadillo and camel with the
+skeletons the project ships (data/skeletons), and CGAL's man, Homer and cow with the skeleton
+the filter embeds itself (not the bull: its head bone runs into a horn, see README.md). Each
+gets its SD mesh, its report and a before/after picture; out/index.png puts all the pictures
+on one sheet.
 """
 
 from __future__ import annotations
@@ -28,6 +30,10 @@ DEMO = {
         SKELETONS / "camel.skeleton.json",
         {"head_proportion": 3.0},
     ),
+    # No skeleton file: embedded automatically.
+    "man": (SAMPLES / "cgal/man.off", None, {}),
+    "homer": (SAMPLES / "cgal/homer.off", None, {"head_proportion": 2.0}),
+    "cow": (SAMPLES / "cgal/cow.off", None, {}),
 }
 
 
