@@ -3,6 +3,7 @@
 #pragma once
 
 #include "sdstylize/skeleton.h"
+#include "sdstylize/stylizer.h"
 #include "sdstylize/types.h"
 
 #include <array>
@@ -145,6 +146,20 @@ inline Skeleton biped_skeleton() {
   s.layout = &t;
   s.joints.resize(t.joint_count(), 3);
   for (int j = 0; j < t.joint_count(); ++j) s.joints.row(j) = p.at(t.joint_names[j]);
+  return s;
+}
+
+/// A slim ellipsoid body around biped_skeleton(), narrower than its head is long (so its own
+/// proportions are within the parameter ranges).
+inline StylizeSetup ellipsoid_setup(int levels) {
+  Mesh m = icosphere(levels);
+  m.V.col(0) *= 0.11;
+  m.V.col(1) = (m.V.col(1) * 0.55).array() + 0.5;
+  m.V.col(2) *= 0.07;
+  StylizeSetup s;
+  s.V = m.V;
+  s.F = m.F;
+  s.skeleton = biped_skeleton();
   return s;
 }
 

@@ -52,19 +52,6 @@ SparseMatrix reference_energy(const SparseMatrix& L, const Eigen::VectorXd& s,
   return SparseMatrix(Lt * diagonal(s) * L) + diagonal(d);
 }
 
-/// Ellipsoid body around the test biped, as in test_stylizer.cpp.
-StylizeSetup ellipsoid_setup(int levels) {
-  test::Mesh m = test::icosphere(levels);
-  m.V.col(0) *= 0.11;
-  m.V.col(1) = (m.V.col(1) * 0.55).array() + 0.5;
-  m.V.col(2) *= 0.07;
-  StylizeSetup s;
-  s.V = m.V;
-  s.F = m.F;
-  s.skeleton = test::biped_skeleton();
-  return s;
-}
-
 double bbox_diagonal(const Vertices& V) {
   return (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
 }
@@ -188,7 +175,7 @@ TEST(EnergySolve, CgStopsAtOnceOnAnExactStartAndZeroColumns) {
 }
 
 TEST(Stylizer, IterativeSolveAgreesWithTheDirectOne) {
-  StylizeSetup setup = ellipsoid_setup(4);
+  StylizeSetup setup = test::ellipsoid_setup(4);
   setup.smoothing_weight.setOnes(setup.V.rows());
   for (Eigen::Index i = 0; i < setup.V.rows(); i += 3) setup.smoothing_weight[i] = 0.25;
   setup.energy_solve = EnergySolve::Direct;
@@ -210,7 +197,7 @@ TEST(Stylizer, IterativeSolveAgreesWithTheDirectOne) {
 
 TEST(Stylizer, IterativeSolveKeepsASymmetricMeshSymmetric) {
   // The ellipsoid and the test biped are symmetric under x -> -x.
-  StylizeSetup setup = ellipsoid_setup(3);
+  StylizeSetup setup = test::ellipsoid_setup(3);
   setup.energy_solve = EnergySolve::Iterative;
   const Stylizer stylizer(setup);
   const StylizeResult r = stylizer.stylize({{2.0, 0.0, 0.5}, 0.0, 0.0});

@@ -10,20 +10,6 @@ using namespace sds;
 
 namespace {
 
-/// A slim ellipsoid body around test::biped_skeleton(), narrower than its head is long (so its
-/// own proportions are within the parameter ranges).
-StylizeSetup ellipsoid_setup(int levels) {
-  test::Mesh m = test::icosphere(levels);
-  m.V.col(0) *= 0.11;
-  m.V.col(1) = (m.V.col(1) * 0.55).array() + 0.5;
-  m.V.col(2) *= 0.07;
-  StylizeSetup s;
-  s.V = m.V;
-  s.F = m.F;
-  s.skeleton = test::biped_skeleton();
-  return s;
-}
-
 /// The proportions that keep the input: the target skeleton is the input skeleton.
 Proportions own_proportions(const Stylizer& st) {
   const SkeletonProportions p = st.stylize({}).input_proportions;
@@ -38,7 +24,7 @@ double mean_laplacian(const Vertices& V, const Faces& F) {
 }  // namespace
 
 TEST(Stylizer, KeepsTheMeshWhenTheProportionsAreTheInputsOwn) {
-  StylizeSetup setup = ellipsoid_setup(3);
+  StylizeSetup setup = test::ellipsoid_setup(3);
   setup.weights = {1.0, 0.0, 0.0, 0.0, 1.0};
   const Stylizer stylizer(setup);
   const StylizeResult r = stylizer.stylize({own_proportions(stylizer), 0.0, 0.0});
@@ -50,7 +36,7 @@ TEST(Stylizer, KeepsTheMeshWhenTheProportionsAreTheInputsOwn) {
 TEST(Stylizer, SmoothingWeightSmooths) {
   double previous = 1e300;
   for (double ws : {0.0, 1.0, 10.0, 100.0}) {
-    StylizeSetup setup = ellipsoid_setup(3);
+    StylizeSetup setup = test::ellipsoid_setup(3);
     setup.weights.smooth = ws;
     const Stylizer stylizer(setup);
     const StylizeResult r = stylizer.stylize({own_proportions(stylizer), 0.0, 0.0});
@@ -81,7 +67,7 @@ TEST(Stylizer, SmoothingDoesNotDependOnResolution) {
 }
 
 TEST(Stylizer, IsDeterministicAndReSolvesExactly) {
-  const StylizeSetup setup = ellipsoid_setup(3);
+  const StylizeSetup setup = test::ellipsoid_setup(3);
   const Stylizer a(setup), b(setup);
   const StylizeParameters p{{2.0, 0.0, 0.5}, 0.0, 0.0};
   const StylizeResult ra = a.stylize(p), rb = b.stylize(p);
@@ -92,7 +78,7 @@ TEST(Stylizer, IsDeterministicAndReSolvesExactly) {
 }
 
 TEST(Stylizer, LowerHeadProportionGivesABiggerHead) {
-  const StylizeSetup setup = ellipsoid_setup(3);
+  const StylizeSetup setup = test::ellipsoid_setup(3);
   const Stylizer stylizer(setup);
   double previous = 0;
   for (double rho : {3.5, 3.0, 2.5, 2.0, 1.5}) {
@@ -105,16 +91,16 @@ TEST(Stylizer, LowerHeadProportionGivesABiggerHead) {
 }
 
 TEST(Stylizer, RefusesBadParameters) {
-  StylizeSetup setup = ellipsoid_setup(2);
+  StylizeSetup setup = test::ellipsoid_setup(2);
   setup.weights.smooth = -1;
   EXPECT_THROW(Stylizer{setup}, Error);
-  setup = ellipsoid_setup(2);
+  setup = test::ellipsoid_setup(2);
   setup.weights.proportion = 0;
   EXPECT_THROW(Stylizer{setup}, Error);
-  setup = ellipsoid_setup(2);
+  setup = test::ellipsoid_setup(2);
   setup.smoothing_weight = Eigen::VectorXd::Constant(setup.V.rows(), -1.0);
   EXPECT_THROW(Stylizer{setup}, Error);
-  const Stylizer ok(ellipsoid_setup(2));
+  const Stylizer ok(test::ellipsoid_setup(2));
   EXPECT_THROW(ok.stylize({{2.0, 0.0, 0.5}, -1.0, 0.0}), Error);
   EXPECT_THROW(ok.stylize({{2.0, 0.0, 0.5}, 0.0, 11.0}), Error);
   EXPECT_THROW(ok.stylize({{9.0, 0.0, 0.5}, 0.0, 0.0}), Error);
