@@ -206,6 +206,8 @@ def documented(value: float, tooltip: str, bounds: tuple[float, float]) -> bool:
 TOOLTIP_RANGE = re.compile(r"\[(-?[\d.]+), (-?[\d.]+)\]|[<>]=? ?-?\d")
 # Proportions and factors (not the term weights w_*): a slider and its text box.
 SLIDERS = re.compile(r"(?!w_)\w+_(proportion|factor)")
+# The file parameters: a text box and a "..." file picker.
+FILES = {"skeleton_file", "skeleton_hints", "save_skeleton_file"}
 
 
 def slider_reach(meshlab: MeshLab, parameters: list[Parameter], name: str) -> list[float]:
@@ -247,7 +249,7 @@ def test_dialog_labels_tooltips_and_editors(
                 assert documented(end, tooltip, bounds), (
                     f"{p.name}: the slider reaches {end:g}, the tooltip says {tooltip}"
                 )
-        elif p.name.endswith("_file"):
+        elif p.name in FILES:
             assert [w.text for w in row.editors if w.cls == "QPushButton"] == ["..."], p.name
             assert row.editor("QLineEdit")
         elif p.kind == "bool":
@@ -265,12 +267,17 @@ def test_dialog_labels_tooltips_and_editors(
     assert tip.widgets[0].text == first.tooltip
     meshlab.screenshot("tooltip")
 
-    # The skeleton file has a file picker for *.json files.
-    picker = rows["skeleton_file"].editors
-    meshlab.click(next(w for w in picker if w.text == "..."))
-    files = meshlab.file_dialog()
-    kinds = [w.text for w in files.widgets if w.cls == "QComboBox"]
-    assert any("*.json" in k for k in kinds), kinds
+    # The skeleton file and the hints have file pickers for their kinds of file.
+    for name, kind in (("skeleton_hints", "*.pp"), ("skeleton_file", "*.json")):
+        meshlab.click(next(w for w in rows[name].editors if w.text == "..."))
+        files = meshlab.file_dialog()
+        kinds = [w.text for w in files.widgets if w.cls == "QComboBox"]
+        assert any(kind in k for k in kinds), (name, kinds)
+        if name == "skeleton_hints":
+            meshlab.key("Escape")
+            wait_for(
+                "the hints' file dialog to close", lambda: meshlab.window(cls="QFileDialog") is None
+            )
     meshlab.screenshot("file_picker")
     meshlab.choose_file(HUMANOID_SKELETON)
     wait_for(
@@ -362,8 +369,10 @@ def test_invalid_parameters_show_the_error_and_keep_the_mesh(
         assert message in text, text
         return box
 
-    # The defaults name no skeleton file.
-    box = fails_with("SD Stylization: no skeleton")
+    # A skeleton file that is not there.
+    missing = tmp_path / "missing.skeleton.json"
+    meshlab.replace_text(editor(meshlab, parameters, "skeleton_file", "QLineEdit"), str(missing))
+    box = fails_with(f'cannot read the skeleton file "{missing}"')
     meshlab.click(box.one("QPushButton", "OK"))
     # The slider reaches values the filter refuses: 0.2 of [0, 5] in 1 % steps.
     meshlab.replace_text(
