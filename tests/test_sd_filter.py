@@ -260,6 +260,29 @@ def test_a_subdivided_mesh_gives_the_same_shape(name):
     assert np.linalg.norm(fine[same] - coarse, axis=1).max() < 0.005 * height(coarse)
 
 
+def test_the_iterative_solve_of_big_meshes_gives_the_same_shape():
+    """Above 150,000 vertices the filter solves by conjugate gradients: the camel subdivided to
+    156k vertices (iterative) matches it at 39k (direct) as closely as two resolutions do."""
+    camel = cgal("camel")
+    ms = mesh_set(camel)
+    midpoint = {"iterations": 1, "threshold": pymeshlab.PercentageValue(0)}
+    ms.meshing_surface_subdivision_midpoint(**midpoint)
+    medium = ms.current_mesh().vertex_matrix().copy()
+    _, direct, coarse = stylize(camel, ms)
+    ms = mesh_set(camel)
+    for _ in range(2):
+        ms.meshing_surface_subdivision_midpoint(**midpoint)
+    fine_input = ms.current_mesh().vertex_matrix().copy()
+    assert len(fine_input) > 150_000
+    _, iterative, fine = stylize(camel, ms)
+    assert direct["cg_iterations"] == 0
+    assert 0 < iterative["cg_iterations"] < 50
+    assert iterative["relative_residual"] < 1e-7 and iterative["inverted_faces"] == 0
+    distance, same = cKDTree(fine_input).query(medium)
+    assert distance.max() == 0.0
+    assert np.linalg.norm(fine[same] - coarse, axis=1).max() < 0.005 * height(coarse)
+
+
 @pytest.mark.parametrize("rho", [2.0, 2.5, 3.0])
 @pytest.mark.parametrize("name", ["humanoid", "quadruped", "armadillo", "camel"])
 def test_no_folds_on_the_sample_characters(name, rho):

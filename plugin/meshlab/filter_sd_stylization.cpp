@@ -372,6 +372,7 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       {"inverted_faces", r.inverted_faces},
       {"repaired_faces", r.repaired_faces},
       {"relative_residual", r.relative_residual},
+      {"cg_iterations", r.cg_iterations},  // 0: the direct solve (up to 150,000 vertices)
       {"reused_factorization", reuse},
       {"time_weights", reuse ? 0.0 : r.times.weights},
       {"time_assembly", reuse ? 0.0 : r.times.assembly},
