@@ -5,11 +5,12 @@ layers and the saved skeleton. Accuracy against the procedural characters' exact
 from __future__ import annotations
 
 import json
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pymeshlab
 import pytest
-from sdfilter import Character, apply, arrays, cgal, mesh_set, procedural
+from sdfilter import REPO, Character, apply, arrays, cgal, mesh_set, procedural
 
 AXES = ["auto", "+X", "-X", "+Y", "-Y", "+Z", "-Z"]
 TEMPLATES = ["auto", "biped", "quadruped"]
@@ -132,18 +133,27 @@ def test_hints_pin_their_joints_and_a_complete_set_replaces_the_embedding(tmp_pa
         assert np.allclose(found[name], truth, atol=1e-12), name
 
 
-def test_hints_are_followed_even_where_the_fit_is_costly(tmp_path):
-    """The bull's head is lowered and turned: its embedding takes a horn for the snout. Pinned
-    to the muzzle, the snout leaves the horn as an unused branch, which costs more than a
-    plausible fit: with hints the filter follows them (its log says the fit is costly, the report
-    gives the cost) instead of refusing."""
-    muzzle = np.array([-0.33, 0.08, 0.30])
-    hints = tmp_path / "snout.pp"
-    picked_points(hints, {"snout": muzzle})
-    ms = mesh_set(cgal("bull"))
-    report, found = embedded(ms, tmp_path, skeleton_hints=str(hints))
+@pytest.mark.parametrize(("name", "rho"), [("bull", 2.5), ("elephant", 2.0)])
+def test_the_shipped_hints_fix_the_bull_and_the_elephant(name, rho, tmp_path):
+    """Alone, the automatic skeleton takes the bull's horn for its snout and finds no plausible
+    fit for the rearing elephant. With the hints in data/hints the filter follows them, though
+    the fit costs more than a plausible one (the horns, ears and curled trunk left over count as
+    unused branches): its log says so, the report gives the cost. The SD result is shorter with
+    a relatively bigger head (the elephant's reaches up its trunk, already 2.57 on its input
+    skeleton: hence the lower proportion), and has no folds."""
+    hints = REPO / "data" / "hints" / f"{name}.pp"
+    pinned = {
+        point.get("name"): np.array([float(point.get(c)) for c in "xyz"])
+        for point in ET.parse(hints).getroot().iter("point")
+    }
+    ms = mesh_set(cgal(name))
+    report, found = embedded(ms, tmp_path, skeleton_hints=str(hints), head_proportion=rho)
     assert report["skeleton_template"] == 2 and report["embedding_cost"] > 0.6
-    assert np.array_equal(found["snout"], muzzle)
+    for joint, where in pinned.items():
+        assert np.array_equal(found[joint], where), joint
+    assert report["inverted_faces"] == 0
+    assert report["measured_height"] < 0.85 * report["input_measured_height"]
+    assert report["measured_head_proportion"] < 0.9 * report["input_measured_head_proportion"]
 
 
 def test_bad_hints_are_refused_by_name(tmp_path):

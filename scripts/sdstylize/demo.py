@@ -2,15 +2,16 @@
 
 The samples are the ones `make setup` fetched and generated (build/samples): the procedural
 humanoid and quadruped with their exact skeletons, CGAL's Armadillo and camel with the
-skeletons the project ships (data/skeletons), and CGAL's man, Homer and cow with the skeleton
-the filter embeds itself (not the bull: its head bone runs into a horn, see README.md). Each
-gets its SD mesh, its report and a before/after picture; out/index.png puts all the pictures
-on one sheet.
-"""
+skeletons the project ships (data/skeletons), CGAL's man, Homer and cow with the skeleton the
+filter embeds itself, and CGAL's bull and elephant with the skeleton it embeds following the
+hints the project ships (data/hints: alone, it takes the bull's horn for a snout and finds no
+plausible fit for the rearing elephant). Each gets its SD mesh, its report and a before/after
+picture; out/index.png puts all the pictures on one sheet."""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import render
@@ -19,21 +20,34 @@ from .api import stylize
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "build" / "samples"
 SKELETONS = REPO / "data" / "skeletons"
+HINTS = REPO / "data" / "hints"
 
-# name: (mesh, skeleton, filter parameters)
+
+@dataclass(frozen=True)
+class Sample:
+    mesh: Path
+    skeleton: Path | None = None  # None: the filter embeds one
+    hints: Path | None = None
+    params: dict[str, float] = field(default_factory=dict)
+
+
 DEMO = {
-    "humanoid": (SAMPLES / "procedural/humanoid_A.ply", None, {}),
-    "dog": (SAMPLES / "procedural/quadruped.ply", None, {"head_proportion": 2.2}),
-    "armadillo": (SAMPLES / "cgal/armadillo.off", SKELETONS / "armadillo.skeleton.json", {}),
-    "camel": (
+    "humanoid": Sample(SAMPLES / "procedural/humanoid_A.ply"),
+    "dog": Sample(SAMPLES / "procedural/quadruped.ply", params={"head_proportion": 2.2}),
+    "armadillo": Sample(SAMPLES / "cgal/armadillo.off", SKELETONS / "armadillo.skeleton.json"),
+    "camel": Sample(
         SAMPLES / "cgal/camel.off",
         SKELETONS / "camel.skeleton.json",
+        None,
         {"head_proportion": 3.0},
     ),
-    # No skeleton file: embedded automatically.
-    "man": (SAMPLES / "cgal/man.off", None, {}),
-    "homer": (SAMPLES / "cgal/homer.off", None, {"head_proportion": 2.0}),
-    "cow": (SAMPLES / "cgal/cow.off", None, {}),
+    "man": Sample(SAMPLES / "cgal/man.off"),
+    "homer": Sample(SAMPLES / "cgal/homer.off", params={"head_proportion": 2.0}),
+    "cow": Sample(SAMPLES / "cgal/cow.off"),
+    "bull": Sample(SAMPLES / "cgal/bull.off", hints=HINTS / "bull.pp"),
+    "elephant": Sample(
+        SAMPLES / "cgal/elephant.off", hints=HINTS / "elephant.pp", params={"head_proportion": 2.0}
+    ),
 }
 
 
@@ -43,12 +57,19 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     pictures, labels = [], []
-    for name, (mesh, skeleton, params) in DEMO.items():
-        if not mesh.is_file():
-            raise SystemExit(f"{mesh} is missing: run `make setup` first")
+    for name, sample in DEMO.items():
+        if not sample.mesh.is_file():
+            raise SystemExit(f"{sample.mesh} is missing: run `make setup` first")
         picture = args.out / f"{name}.png"
         out = args.out / f"{name}.ply"
-        result = stylize(mesh, out, skeleton=skeleton, picture=picture, **params)
+        result = stylize(
+            sample.mesh,
+            out,
+            skeleton=sample.skeleton,
+            skeleton_hints=sample.hints,
+            picture=picture,
+            **sample.params,
+        )
         report = result.report
         report.write(args.out / f"{name}.report.json")
         measured = report.measured["output"]["head_proportion"]
