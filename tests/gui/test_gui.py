@@ -53,6 +53,7 @@ SCREENSHOTS = [
     "selection",
     "error",
     "preview",
+    "layers",
 ]
 PREVIEW_STEPS = 7
 
@@ -334,6 +335,32 @@ def test_apply_with_a_selection_matches_pymeshlab(
     # The same code on the same numbers (both paths hand the filter float32 parameters): equal
     # up to the summation order of a multithreaded solve (bit-identical when measured).
     np.testing.assert_allclose(exported, expected, rtol=0, atol=1e-7 * diagonal)
+
+
+def test_inspection_layers_show_in_the_layer_dialog(
+    start_meshlab: StartMeshLab, parameters: list[Parameter], tmp_path: Path
+) -> None:
+    """With no skeleton file and Inspection layers ticked, Apply embeds the skeleton and adds
+    the input and target skeletons and the bone weights as layers named for what they are; the
+    character's own layer is the one that changes."""
+    meshlab = start_meshlab(HUMANOID)
+    wait_for("the character's layer", lambda: meshlab.layer_names() == ["humanoid_A"])
+    open_dialog(meshlab)
+    box = editor(meshlab, parameters, "inspection_layers", "QCheckBox").rect
+    meshlab.click((box[0] + 8, box[1] + box[3] // 2))  # on the tick box (the widget is wide)
+    wait_for(
+        "Inspection layers ticked",
+        lambda: editor(meshlab, parameters, "inspection_layers", "QCheckBox").raw["checked"],
+    )
+    apply(meshlab)
+    assert "biped fit: cost" in meshlab.log_text()  # the skeleton was embedded
+    wait_for("the inspection layers", lambda: len(meshlab.layer_names()) == 4)
+    assert sorted(meshlab.layer_names()) == sorted(
+        ["humanoid_A", "SD skeleton (input)", "SD skeleton (target)", "SD bone weights"]
+    )
+    meshlab.click(meshlab.dialog_buttons(dialog(meshlab))["Close"])
+    wait_for("the dialog to close", lambda: meshlab.window("SD Stylization") is None)
+    meshlab.screenshot("layers")
 
 
 def test_faces_selected_with_the_selection_tool_are_the_signature(
