@@ -20,6 +20,7 @@ test-python:
 bench: setup
 	$(PY) bench/run.py
 	$(PY) bench/proxy.py
+	$(PY) bench/embedding_accuracy.py --out bench/embedding.md
 
 lint:
 	$(PY) -m ruff check scripts tests bench

@@ -1,9 +1,10 @@
 """`make bench`: the SD filter's time per phase and peak memory, from 10k to 1M vertices.
 
 Each run is a fresh process (no factorization to reuse, its own peak memory), applying the filter
-once and then re-solving with another head proportion (the preview path). Medians of several runs
-per size (fewer for the big ones); the folds left at head_proportion 1.5 are counted too. Writes
-bench/results.json and bench/results.md, and the table between the markers in README.md.
+once and then re-solving five times with other head proportions (the preview path; their
+median). Medians of several runs per size (fewer for the big ones); the folds left at
+head_proportion 1.5 are counted too. Writes bench/results.json and bench/results.md, and the
+table between the markers in README.md.
 
     .venv/bin/python bench/run.py [--runs 5] [--max-vertices 1100000]
 """
@@ -25,7 +26,7 @@ REPO = Path(__file__).resolve().parents[1]
 CACHE = REPO / "build" / "bench"
 CGAL = REPO / "build" / "samples" / "cgal"
 SKELETONS = REPO / "data" / "skeletons"
-PHASES = ("time_weights", "time_assembly", "time_factor", "time_solve")
+PHASES = ("time_embedding", "time_weights", "time_assembly", "time_factor", "time_solve")
 README_BEGIN, README_END = "<!-- bench:filter -->", "<!-- /bench:filter -->"
 
 
@@ -46,12 +47,14 @@ def subdivided(name: str, source: Path, rounds: list[float]) -> Path:
     return path
 
 
-def cases() -> list[tuple[str, Path, Path]]:
+def cases() -> list[tuple[str, Path, Path | None]]:
+    """(name, mesh, skeleton file); no file: the filter embeds the skeleton itself."""
     armadillo, camel = CGAL / "armadillo.off", CGAL / "camel.off"
     skeleton = SKELETONS / "armadillo.skeleton.json"
     return [
         ("camel", camel, SKELETONS / "camel.skeleton.json"),
         ("armadillo", armadillo, skeleton),
+        ("armadillo, automatic skeleton", armadillo, None),
         ("armadillo x4", subdivided("armadillo_104k", armadillo, [0]), skeleton),
         ("armadillo x16", subdivided("armadillo_416k", armadillo, [0, 0]), skeleton),
         # The same million-vertex Armadillo as bench/proxy.py.
@@ -71,27 +74,32 @@ params = dict(skeleton_file=skeleton, template=template)
 start = time.perf_counter()
 first = ms.apply_filter(sdstylize.FILTER, **params)
 wall = time.perf_counter() - start
-ms.set_current_mesh(0)
-ms.add_mesh(ms.current_mesh())
-again = ms.apply_filter(sdstylize.FILTER, head_proportion=3.0, **params)
+resolves = []
+for rho in (3.0, 2.0, 3.0, 2.0, 3.0):  # as a preview does, from the input each time
+    ms.set_current_mesh(0)
+    ms.add_mesh(ms.current_mesh())
+    again = ms.apply_filter(sdstylize.FILTER, head_proportion=rho, **params)
+    resolves.append(again["time_solve"])
 ms.set_current_mesh(0)
 ms.add_mesh(ms.current_mesh())
 extreme = ms.apply_filter(sdstylize.FILTER, head_proportion=1.5, **params)
 print(json.dumps({
     "vertices": ms.mesh(0).vertex_number(), "wall": wall,
-    **{k: first[k] for k in ("time_weights", "time_assembly", "time_factor", "time_solve")},
-    "resolve": again["time_solve"], "reused": again["reused_factorization"],
+    **{k: first[k] for k in (
+        "time_embedding", "time_weights", "time_assembly", "time_factor", "time_solve"
+    )},
+    "resolve": sorted(resolves)[2], "reused": again["reused_factorization"],
     "inverted_default": first["inverted_faces"], "inverted_1_5": extreme["inverted_faces"],
     "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
 }))
 """
 
 
-def run_once(mesh: Path, skeleton: Path) -> dict:
-    template = json.loads(skeleton.read_text())["template"]
+def run_once(mesh: Path, skeleton: Path | None) -> dict:
+    template = "auto" if skeleton is None else json.loads(skeleton.read_text())["template"]
     env = dict(os.environ, PYTHONPATH=str(REPO / "scripts"))
     done = subprocess.run(
-        [sys.executable, "-c", CHILD, str(mesh), str(skeleton), template],
+        [sys.executable, "-c", CHILD, str(mesh), str(skeleton or ""), template],
         capture_output=True,
         text=True,
         env=env,
@@ -114,13 +122,14 @@ def summary(runs: list[dict]) -> dict:
 
 def table(rows: dict[str, dict]) -> str:
     lines = [
-        "| mesh | vertices | whole filter | weights | assembly | factor | solve | re-solve "
-        "| peak memory | folds (default / rho_H 1.5) |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| mesh | vertices | whole filter | embedding | weights | assembly | factor | solve "
+        "| re-solve | peak memory | folds (default / rho_H 1.5) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name, r in rows.items():
         lines.append(
-            f"| {name} | {r['vertices']:,} | {r['wall']:.2f} s | {r['time_weights']:.2f} s "
+            f"| {name} | {r['vertices']:,} | {r['wall']:.2f} s | {r['time_embedding']:.2f} s "
+            f"| {r['time_weights']:.2f} s "
             f"| {r['time_assembly']:.2f} s | {r['time_factor']:.2f} s | {r['time_solve']:.3f} s "
             f"| {1000 * r['resolve']:.0f} ms | {r['peak_rss_gb']:.2f} GB "
             f"| {r['inverted_default']} / {r['inverted_1_5']} |"
