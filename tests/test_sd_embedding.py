@@ -133,27 +133,54 @@ def test_hints_pin_their_joints_and_a_complete_set_replaces_the_embedding(tmp_pa
         assert np.allclose(found[name], truth, atol=1e-12), name
 
 
-@pytest.mark.parametrize(("name", "rho"), [("bull", 2.5), ("elephant", 2.0)])
-def test_the_shipped_hints_fix_the_bull_and_the_elephant(name, rho, tmp_path):
-    """Alone, the automatic skeleton takes the bull's horn for its snout and finds no plausible
-    fit for the rearing elephant. With the hints in data/hints the filter follows them, though
-    the fit costs more than a plausible one (the horns, ears and curled trunk left over count as
-    unused branches): its log says so, the report gives the cost. The SD result is shorter with
-    a relatively bigger head (the elephant's reaches up its trunk, already 2.57 on its input
-    skeleton: hence the lower proportion), and has no folds."""
-    hints = REPO / "data" / "hints" / f"{name}.pp"
+def sd_at_a_glance(report: dict) -> None:
+    """Shorter, a relatively bigger head, no folds."""
+    assert report["inverted_faces"] == 0
+    assert report["measured_height"] < 0.85 * report["input_measured_height"]
+    assert report["measured_head_proportion"] < 0.9 * report["input_measured_head_proportion"]
+
+
+# CGAL's bull, picked on its surface: the muzzle's tip and the two horn tips.
+BULL_MUZZLE = np.array([-0.335, 0.071, 0.316])
+BULL_HORNS = np.array([[-0.485, 0.267, 0.286], [-0.214, 0.261, 0.39]])
+
+
+def test_the_bull_embeds_by_itself_with_its_snout_on_the_muzzle(tmp_path):
+    """The charging bull's head is lowered under its horns and turned aside: the horns are the
+    longest branches off the head, the muzzle a short thick one. The snout goes on the muzzle,
+    the head joint behind it in the skull (above the muzzle, not at a horn), and the SD result
+    reads as SD."""
+    ms = mesh_set(cgal("bull"))
+    report, found = embedded(ms, tmp_path, head_proportion=2.5)
+    assert report["skeleton_template"] == 2 and report["embedding_cost"] <= 0.6
+    height = report["input_measured_height"]
+    assert np.linalg.norm(found["snout"] - BULL_MUZZLE) < 0.08 * height
+    for joint in ("snout", "head"):
+        assert np.linalg.norm(BULL_HORNS - found[joint], axis=1).min() > 0.15 * height, joint
+    assert found["head"][1] > found["snout"][1]
+    assert np.linalg.norm(found["head"] - found["snout"]) > 0.1 * height
+    sd_at_a_glance(report)
+
+
+def test_the_shipped_hints_fix_the_elephant(tmp_path):
+    """Alone, the automatic skeleton finds no plausible fit for the rearing elephant. With the
+    hints in data/hints the filter follows them, though the fit costs more than a plausible one
+    (the lifted foreleg, the ears and the curled trunk): its log says so, the report gives the
+    cost. The SD result is shorter with a relatively bigger head (the elephant's reaches up its
+    trunk, already 2.57 on its input skeleton: hence the lower proportion), and has no folds."""
+    hints = REPO / "data" / "hints" / "elephant.pp"
     pinned = {
         point.get("name"): np.array([float(point.get(c)) for c in "xyz"])
         for point in ET.parse(hints).getroot().iter("point")
     }
-    ms = mesh_set(cgal(name))
-    report, found = embedded(ms, tmp_path, skeleton_hints=str(hints), head_proportion=rho)
+    with pytest.raises(pymeshlab.PyMeshLabException, match="hint"):
+        apply(mesh_set(cgal("elephant")))
+    ms = mesh_set(cgal("elephant"))
+    report, found = embedded(ms, tmp_path, skeleton_hints=str(hints), head_proportion=2.0)
     assert report["skeleton_template"] == 2 and report["embedding_cost"] > 0.6
     for joint, where in pinned.items():
         assert np.array_equal(found[joint], where), joint
-    assert report["inverted_faces"] == 0
-    assert report["measured_height"] < 0.85 * report["input_measured_height"]
-    assert report["measured_head_proportion"] < 0.9 * report["input_measured_head_proportion"]
+    sd_at_a_glance(report)
 
 
 def test_bad_hints_are_refused_by_name(tmp_path):

@@ -221,6 +221,36 @@ TEST(MedialGraph, SpheresOfACapsuleLieOnItsAxis) {
   EXPECT_NEAR(std::max(g.centers(ends[0].node, 2), g.centers(ends[1].node, 2)), 2.0, 0.25);
 }
 
+TEST(MedialGraph, ThickPathsAvoidAShortThinDetour) {
+  // 0 -> 3 directly through a thin link (length 1, waist 0.01), or by 1 and 2 through thick
+  // ones (length 3 in all, waist 0.5): shortest paths take the first, thick paths the second.
+  MedialGraph g;
+  g.centers = Vertices::Zero(4, 3);
+  g.radii = Eigen::VectorXd::Constant(4, 0.5);
+  g.adjacency.resize(4);
+  auto link = [&](int a, int b, double length, double waist) {
+    g.adjacency[a].push_back({b, length, waist});
+    g.adjacency[b].push_back({a, length, waist});
+  };
+  link(0, 3, 1.0, 0.01);
+  link(0, 1, 1.0, 0.5);
+  link(1, 2, 1.0, 0.5);
+  link(2, 3, 1.0, 0.5);
+  std::vector<double> distance;
+  std::vector<int> shortest, thick;
+  graph_distances(g, {{0, 0.0}}, &distance, &shortest);
+  EXPECT_EQ(shortest[3], 0);
+  EXPECT_DOUBLE_EQ(distance[3], 1.0);
+  thick_paths(g, 0, 0.001, &thick);
+  EXPECT_EQ(thick[3], 2);
+  EXPECT_EQ(thick[2], 1);
+  EXPECT_EQ(thick[1], 0);
+  EXPECT_EQ(thick[0], -1);
+  // With a floor above the thin waist, the thin link costs 1 / 0.2 = 5 < 3 / 0.5 = 6.
+  thick_paths(g, 0, 0.2, &thick);
+  EXPECT_EQ(thick[3], 0);
+}
+
 TEST(Axes, ParseAndName) {
   EXPECT_EQ(parse_axis("+Y"), Eigen::Vector3d(0, 1, 0));
   EXPECT_EQ(parse_axis("-z"), Eigen::Vector3d(0, 0, -1));

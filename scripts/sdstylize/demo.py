@@ -2,11 +2,11 @@
 
 The samples are the ones `make setup` fetched and generated (build/samples): the procedural
 humanoid and quadruped with their exact skeletons, CGAL's Armadillo and camel with the
-skeletons the project ships (data/skeletons), CGAL's man, Homer and cow with the skeleton the
-filter embeds itself, and CGAL's bull and elephant with the skeleton it embeds following the
-hints the project ships (data/hints: alone, it takes the bull's horn for a snout and finds no
-plausible fit for the rearing elephant). Each gets its SD mesh, its report and a before/after
-picture; out/index.png puts all the pictures on one sheet."""
+skeletons the project ships (data/skeletons), CGAL's man, Homer, cow and bull with the skeleton
+the filter embeds itself, and CGAL's elephant with the skeleton it embeds following the hints the
+project ships (data/hints: alone, it finds no plausible fit for the rearing elephant). Each gets
+its SD mesh, its report and a before/after picture; out/index.png puts all the pictures on one
+sheet."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ DEMO = {
     "man": Sample(SAMPLES / "cgal/man.off"),
     "homer": Sample(SAMPLES / "cgal/homer.off", params={"head_proportion": 2.0}),
     "cow": Sample(SAMPLES / "cgal/cow.off"),
-    "bull": Sample(SAMPLES / "cgal/bull.off", hints=HINTS / "bull.pp"),
+    "bull": Sample(SAMPLES / "cgal/bull.off"),
     "elephant": Sample(
         SAMPLES / "cgal/elephant.off", hints=HINTS / "elephant.pp", params={"head_proportion": 2.0}
     ),

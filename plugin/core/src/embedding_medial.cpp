@@ -220,8 +220,11 @@ const MedialGraph::Link* MedialGraph::link(int a, int b) const {
   return nullptr;
 }
 
-void graph_distances(const MedialGraph& graph, const std::vector<std::pair<int, double>>& sources,
-                     std::vector<double>* distance, std::vector<int>* predecessor) {
+namespace {
+
+template <class Cost>
+void shortest_paths(const MedialGraph& graph, const std::vector<std::pair<int, double>>& sources,
+                    std::vector<double>* distance, std::vector<int>* predecessor, Cost cost) {
   const int n = graph.size();
   distance->assign(n, std::numeric_limits<double>::infinity());
   if (predecessor) predecessor->assign(n, -1);
@@ -238,7 +241,7 @@ void graph_distances(const MedialGraph& graph, const std::vector<std::pair<int, 
     if (d > (*distance)[a]) continue;
     for (const MedialGraph::Link& l : graph.adjacency[a]) {
       const int b = l.node;
-      const double nd = d + l.length;
+      const double nd = d + cost(l);
       if (nd < (*distance)[b]) {
         (*distance)[b] = nd;
         if (predecessor) (*predecessor)[b] = a;
@@ -246,6 +249,22 @@ void graph_distances(const MedialGraph& graph, const std::vector<std::pair<int, 
       }
     }
   }
+}
+
+}  // namespace
+
+void graph_distances(const MedialGraph& graph, const std::vector<std::pair<int, double>>& sources,
+                     std::vector<double>* distance, std::vector<int>* predecessor) {
+  shortest_paths(graph, sources, distance, predecessor,
+                 [](const MedialGraph::Link& l) { return l.length; });
+}
+
+void thick_paths(const MedialGraph& graph, int source, double floor,
+                 std::vector<int>* predecessor) {
+  std::vector<double> cost;
+  shortest_paths(graph, {{source, 0.0}}, &cost, predecessor, [floor](const MedialGraph::Link& l) {
+    return l.length / std::max(l.waist, floor);
+  });
 }
 
 int graph_center(const MedialGraph& graph) {

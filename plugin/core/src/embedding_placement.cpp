@@ -317,19 +317,25 @@ Eigen::Vector3d snap_perpendicular(const Eigen::Vector3d& v, const Eigen::Vector
 
 /// The first local maximum of the depth walking from the axis's tip to sample `stop`: where the
 /// depth, having risen to 1.5 times its value at the tip (where the end cap makes it noisy),
-/// falls again by a sixth.
+/// falls again by a sixth. A skull that merges into a thicker neck without such a narrowing (a
+/// bull's lowered head) is the walk's most prominent local maximum, if one dips by 2%.
 int first_bulge(const DistanceField& field, const Axis& axis, int stop) {
   int best = axis.size() - 1;
   const double tip = std::max(field.at(axis.points[best]), field.spacing);
-  double top = tip;
+  double top = tip, low = tip, prominence = 1.02;
+  int bump = -1;
   for (int i = axis.size() - 2; i >= stop; --i) {
     const double d = field.at(axis.points[i]);
-    if (d > top)
-      top = d, best = i;
-    else if (d < top * 5.0 / 6.0 && top > 1.5 * tip)
-      break;
+    if (d > top) {
+      if (top > 1.5 * tip && top / low > prominence) prominence = top / low, bump = best;
+      top = low = d, best = i;
+    } else if (d < top * 5.0 / 6.0 && top > 1.5 * tip) {
+      return best;
+    } else {
+      low = std::min(low, d);
+    }
   }
-  return best;
+  return bump >= 0 ? bump : best;
 }
 
 /// limb_root of each chain, the others' axes as probes.
@@ -708,7 +714,10 @@ void place_quadruped(Placer& P, Eigen::Vector3d* facing) {
              hind_b = P.chain(pred0, pelvis, "r_hind_paw");
   const Axis front_a = P.chain(pred1, chest, "l_front_paw"),
              front_b = P.chain(pred1, chest, "r_front_paw");
-  const Axis head = P.chain(pred1, chest, "snout");
+  // The head chain through the skull, not along a thin dewlap or jaw under a lowered head.
+  std::vector<int> thick;
+  thick_paths(P.graph, chest, P.field.spacing, &thick);
+  const Axis head = P.chain(thick, chest, "snout");
   std::vector<const Axis*> axes = {&hind_a, &hind_b, &front_a, &front_b, &head};
   Axis tail;
   if (P.discrete.nodes.count("tail_tip")) {

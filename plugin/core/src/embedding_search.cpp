@@ -19,10 +19,14 @@
 //               / leg, head / spine; front / hind leg, leg / spine, neck and head / spine);
 //   direction   the spine along up (biped) or across it (quadruped, a slope of 15 degrees is
 //               free; and from the pelvis towards a given forward direction), feet or paws at
-//               the bottom (quadratic in their height, see lift), the head at the top (biped);
+//               the bottom (quadratic in their height, see lift; one of a pair may be lifted
+//               at a quarter of the cost), the head at the top (biped), the snout not behind
+//               the chest (quadruped);
 //   thickness   a head (a bulge before the neck, see branch_radius) on the quadruped's neck
-//               chain rather than on its tail chain;
-//   unused      extremities of the graph left without a joint, (branch length / leg length)^2;
+//               chain rather than on its tail chain, and its snout on the branch off the head
+//               with the thickest tip (a muzzle, not a horn or an ear);
+//   unused      extremities of the graph left without a joint, (branch length / leg length)^2,
+//               a quarter of it for branches off the head (ears, horns);
 //   pin         squared distance of pinned reduced joints to their hint, / D^2, times 100.
 // The search enumerates the two junctions on a sample of the thick nodes and, per junction
 // pair and up axis, the best few assignments of each chain group, then combines the groups;
@@ -59,6 +63,12 @@ constexpr double kWeightThickness = 0.5;
 constexpr double kWeightUnused = 1.0;
 constexpr double kWeightPin = 100.0;
 constexpr double kNoTailPenalty = 0.05;
+/// A lifted foot or paw costs this fraction of lift (see pair_lift).
+constexpr double kRaisedFoot = 0.25;
+/// Unused branches off the head (ears, horns, a trunk's loop) cost this fraction.
+constexpr double kHeadAppendage = 0.25;
+/// A branch's tip thickness: its thickest sphere within this fraction of D of the tip.
+constexpr double kTipReach = 0.06;
 /// A quadruped's back may slope this much (cosine to the horizontal) for free.
 constexpr double kSlope = 0.25;
 
@@ -98,6 +108,12 @@ TemplateSpec spec_of(const SkeletonTemplate& layout) {
 /// and a hand or a head taken for a foot (half the height: 1) a lot.
 double lift(double height) {
   return 4.0 * height * height;
+}
+
+/// Penalty of a pair of feet or paws: the lower one at the ground, the other may be lifted (a
+/// step, a rearing quadruped) at a quarter of the cost; two hands taken for feet are both high.
+double pair_lift(double a, double b) {
+  return lift(std::min(a, b)) + kRaisedFoot * lift(std::max(a, b));
 }
 
 /// Relative difference of two chain lengths beyond 10% (poses bend limbs unequally).
@@ -152,6 +168,7 @@ struct Context {
   std::vector<int> ends;            // extremity nodes
   std::vector<double> persistence;  // per extremity
   std::vector<Tree> end_tree;       // per extremity
+  std::vector<double> tip_radius;   // per extremity, see kTipReach
 
   Eigen::Vector3d center(int node) const { return graph.centers.row(node).transpose(); }
 };
@@ -199,6 +216,17 @@ struct Frame {
   Eigen::Vector3d up;
   double lo, hi;
 };
+
+/// How far the quadruped's snout (extremity e) lies behind its chest along the spine, as a
+/// penalty: 1 from a tenth of the height H on (a head chain leaving backwards is a tail or an
+/// ear taken for the head).
+double snout_behind(const Context& c, int pelvis, int chest, int e, double H) {
+  const Eigen::Vector3d spine = c.center(chest) - c.center(pelvis);
+  const double n = spine.norm();
+  if (!(n > 0)) return 0;
+  const double ahead = spine.dot(c.center(c.ends[e]) - c.center(chest)) / n;
+  return std::min(1.0, std::max(0.0, -ahead) / (0.1 * H));
+}
 
 /// Penalty of a complete embedding: junctions j[0], j[1] and extremities per group (-1 for an
 /// optional group left out), for the frame `f`. Fills `terms` when given.
@@ -253,12 +281,13 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
       spine > 0 ? f.up.dot(p1 - p0) / std::max((p1 - p0).norm(), 1e-12 * D) : 0;
   auto height = [&](int e) { return (f.up.dot(c.center(c.ends[e])) - f.lo) / H; };
   const double safe_spine = std::max(spine, 1e-12 * D);
+  const double floor = 0.1 * c.graph.radii.maxCoeff();  // of branch and tip radii
   if (s.biped) {
     const double leg = length[0], arm = length[1], head = length[2];
     proportion += outside(arm / leg, 0.45, 1.7) + outside(spine / leg, 0.25, 1.6) +
                   outside(head / safe_spine, 0.2, 2.5);
     direction += kWeightSpine / kWeightGround * 0.5 * (1.0 - cos_spine);
-    direction += lift(height(group_ends[0][0])) + lift(height(group_ends[0][1]));
+    direction += pair_lift(height(group_ends[0][0]), height(group_ends[0][1]));
     direction += kWeightHeadTop / kWeightGround * (1.0 - height(group_ends[2][0]));
   } else {
     const double hind = length[0], front = length[1], head = length[2];
@@ -267,21 +296,50 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
                   outside(head / safe_spine, 0.2, 3.0);
     direction +=
         kWeightSpine / kWeightGround * std::max(0.0, std::abs(cos_spine) - kSlope) / (1 - kSlope);
+    direction +=
+        kWeightSpine / kWeightGround * snout_behind(c, j[0]->node, j[1]->node, group_ends[2][0], H);
     if (c.forward && c.forward->dot(p1 - p0) < 0) direction += kWeightSpine / kWeightGround;
     for (int g = 0; g < 2; ++g)
-      direction += lift(height(group_ends[g][0])) + lift(height(group_ends[g][1]));
+      direction += pair_lift(height(group_ends[g][0]), height(group_ends[g][1]));
     if (group_ends[3][0] >= 0) {
       // A head, not a tail, at the end of the neck.
       const double r_head = j[1]->branch[group_ends[2][0]], r_tail = j[0]->branch[group_ends[3][0]];
-      const double floor = 0.1 * c.graph.radii.maxCoeff();
       thickness += std::max(0.0, std::log((r_tail + floor) / (r_head + floor)));
     } else {
       unused += kNoTailPenalty / kWeightUnused;
     }
   }
+  // An unused branch's length is its persistence, or its distance to the embedded skeleton
+  // when shorter: the Gromov product of its tip with the chain it leaves from (a horn leaves
+  // the snout's chain at the skull, wherever it ranks in the merge tree). Branches off the
+  // head beyond the neck are cheap: the head's snout is the one with the thickest tip.
   const double reference = std::max(length[0], 1e-12 * D);
-  for (size_t e = 0; e < c.ends.size(); ++e)
-    if (!(used >> e & 1)) unused += std::pow(std::min(c.persistence[e] / reference, 1.5), 2);
+  const int head = 2;
+  double thickest_appendage = 0;
+  for (size_t u = 0; u < c.ends.size(); ++u) {
+    if (used >> u & 1) continue;
+    const Tree& tu = c.end_tree[u];
+    double branch = tu.dist[j[1]->node] + tu.dist[j[0]->node] - spine;
+    bool off_head = false;
+    for (size_t g = 0; g < s.groups.size(); ++g)
+      for (int m = 0; m < (s.groups[g].pair ? 2 : 1); ++m) {
+        const int e = group_ends[g][m];
+        if (e < 0) continue;
+        const int x = j[s.groups[g].junction]->node;
+        const double b = tu.dist[x] + tu.dist[c.ends[e]] - c.end_tree[e].dist[x];
+        if (b < branch) {
+          branch = b;
+          off_head = static_cast<int>(g) == head && tu.dist[x] - 0.5 * b > c.graph.radii[x];
+        }
+      }
+    const double length = std::min(c.persistence[u], 0.5 * branch);
+    unused += (off_head ? kHeadAppendage : 1.0) * std::pow(std::min(length / reference, 1.5), 2);
+    if (off_head) thickest_appendage = std::max(thickest_appendage, c.tip_radius[u]);
+  }
+  if (!s.biped) {
+    thickness += std::max(
+        0.0, std::log((thickest_appendage + floor) / (c.tip_radius[group_ends[head][0]] + floor)));
+  }
 
   auto pin_cost = [&](const std::string& name, const Eigen::Vector3d& at) {
     auto it = c.pinned.find(name);
@@ -322,7 +380,8 @@ void find_extremities(Context* c, int needed) {
   double reach = 0;
   for (double x : d)
     if (std::isfinite(x)) reach = std::max(reach, x);
-  std::vector<Extremity> found = graph_extremities(g, 0.08 * reach);
+  // Branches down to 5% of the graph's reach count: a bull's muzzle is that short.
+  std::vector<Extremity> found = graph_extremities(g, 0.05 * reach);
   if (static_cast<int>(found.size()) < needed) found = graph_extremities(g, 0.0);
   if (static_cast<int>(found.size()) > kMaxExtremities) found.resize(kMaxExtremities);
   for (const Extremity& e : found) {
@@ -362,7 +421,13 @@ void find_extremities(Context* c, int needed) {
     graph_distances(g, {{best, 0.0}}, &de, nullptr);
     for (int v = 0; v < g.size(); ++v) far[v] = std::min(far[v], de[v]);
   }
-  for (int e : c->ends) c->end_tree.push_back(tree_towards(g, e));
+  for (int e : c->ends) {
+    c->end_tree.push_back(tree_towards(g, e));
+    double r = 0;
+    for (int v = 0; v < g.size(); ++v)
+      if (c->end_tree.back().dist[v] <= kTipReach * c->diagonal) r = std::max(r, g.radii[v]);
+    c->tip_radius.push_back(r);
+  }
 }
 
 /// Thick nodes (the torso, where the junctions are), thinned by farthest-point sampling, and
@@ -431,7 +496,10 @@ std::vector<Option> group_options(const Context& c, const Frame& f, int g, const
     if (!std::isfinite(c.end_tree[a].dist[x.node])) continue;
     if (!gs.pair) {
       double cost = kWeightOverlap * through(a) / D + pin_of(a, gs.ends[0]);
-      if (c.spec.biped) cost += kWeightHeadTop * (1.0 - height(a));
+      if (c.spec.biped)
+        cost += kWeightHeadTop * (1.0 - height(a));
+      else
+        cost += kWeightSpine * snout_behind(c, y.node, x.node, a, H);
       options.push_back({cost, {a, -1}});
       continue;
     }
@@ -442,7 +510,7 @@ std::vector<Option> group_options(const Context& c, const Frame& f, int g, const
                     (common_start(x.node, c.end_tree[a], c.end_tree[b]) + through(a) + through(b)) /
                     D;
       cost += kWeightSymmetry * asymmetry(da, db);
-      if (ground) cost += kWeightGround * (lift(height(a)) + lift(height(b)));
+      if (ground) cost += kWeightGround * pair_lift(height(a), height(b));
       if (c.mirror) {
         const Eigen::Vector3d pa = c.center(c.ends[a]), pb = c.center(c.ends[b]);
         const Eigen::Vector3d image =
@@ -568,7 +636,7 @@ DiscreteEmbedding discrete_embedding(const MedialGraph& graph, const SkeletonTem
         "character with a body and limbs");
   if (up_candidates.empty()) throw Error("no candidate up axis");
   const TemplateSpec spec = spec_of(layout);
-  Context c{graph, spec, mirror, pinned, forward, 0.0, {}, {}, {}};
+  Context c{graph, spec, mirror, pinned, forward, 0.0, {}, {}, {}, {}};
   c.diagonal = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
   int needed = 0;
   for (const GroupSpec& g : spec.groups) needed += g.optional ? 0 : (g.pair ? 2 : 1);

@@ -160,6 +160,9 @@ MedialGraph medial_graph(const DistanceField& field);
 /// predecessor of each node on its path (-1 at sources and unreachable nodes).
 void graph_distances(const MedialGraph& graph, const std::vector<std::pair<int, double>>& sources,
                      std::vector<double>* distance, std::vector<int>* predecessor);
+/// Predecessors of the paths from `source` that stay thick: each link costs its length over
+/// its waist (at least `floor`), so a path through a skull beats a shorter one along a dewlap.
+void thick_paths(const MedialGraph& graph, int source, double floor, std::vector<int>* predecessor);
 
 /// The middle of a longest shortest path of the graph (found by a double sweep): a node in
 /// the middle of the body, whatever the character's proportions.
