@@ -519,7 +519,10 @@ def test_hints_pin_their_joints_where_they_say(tmp_path: Path) -> None:
 
 
 def test_a_mesh_no_template_fits_is_refused_with_the_fix(tmp_path: Path) -> None:
-    mesh = cgal_samples(tmp_path, "elephant") / "elephant.off"
+    torus = pymeshlab.MeshSet()
+    torus.create_torus()
+    mesh = tmp_path / "torus.ply"
+    torus.save_current_mesh(str(mesh))
     with pytest.raises(sdstylize.FilterError) as error:
         sdstylize.stylize(mesh, tmp_path / "never.ply")
     assert "no plausible" in str(error.value) and "skeleton_hints" in str(error.value)

@@ -80,6 +80,7 @@ def test_reports_its_axes_and_timings(name: str, up: str, facing: str) -> None:
         ("camel", "quadruped", "+Y", "+Z"),
         ("cow", "quadruped", "+Y", "+X"),
         ("bull", "quadruped", "+Y", "-X"),
+        ("elephant", "quadruped", "+Y", "+X"),
     ],
 )
 def test_cgal_characters_get_their_template_and_axes(

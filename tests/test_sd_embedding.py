@@ -5,12 +5,11 @@ layers and the saved skeleton. Accuracy against the procedural characters' exact
 from __future__ import annotations
 
 import json
-import xml.etree.ElementTree as ET
 
 import numpy as np
 import pymeshlab
 import pytest
-from sdfilter import REPO, Character, apply, arrays, cgal, mesh_set, procedural
+from sdfilter import Character, apply, arrays, cgal, mesh_set, procedural
 
 AXES = ["auto", "+X", "-X", "+Y", "-Y", "+Z", "-Z"]
 TEMPLATES = ["auto", "biped", "quadruped"]
@@ -162,25 +161,53 @@ def test_the_bull_embeds_by_itself_with_its_snout_on_the_muzzle(tmp_path):
     sd_at_a_glance(report)
 
 
-def test_the_shipped_hints_fix_the_elephant(tmp_path):
-    """Alone, the automatic skeleton finds no plausible fit for the rearing elephant. With the
-    hints in data/hints the filter follows them, though the fit costs more than a plausible one
-    (the lifted foreleg, the ears and the curled trunk): its log says so, the report gives the
-    cost. The SD result is shorter with a relatively bigger head (the elephant's reaches up its
-    trunk, already 2.57 on its input skeleton: hence the lower proportion), and has no folds."""
-    hints = REPO / "data" / "hints" / "elephant.pp"
-    pinned = {
-        point.get("name"): np.array([float(point.get(c)) for c in "xyz"])
-        for point in ET.parse(hints).getroot().iter("point")
-    }
-    with pytest.raises(pymeshlab.PyMeshLabException, match="hint"):
-        apply(mesh_set(cgal("elephant")))
-    ms = mesh_set(cgal("elephant"))
-    report, found = embedded(ms, tmp_path, skeleton_hints=str(hints), head_proportion=2.0)
-    assert report["skeleton_template"] == 2 and report["embedding_cost"] > 0.6
-    for joint, where in pinned.items():
-        assert np.array_equal(found[joint], where), joint
+# CGAL's elephant, picked on the mesh: the trunk's tip, and the middle of the body at the
+# shoulders and at the hips (it faces +X).
+ELEPHANT = {
+    "trunk tip": np.array([0.215, 0.459, 0.082]),
+    "chest": np.array([0.13, -0.17, -0.07]),
+    "pelvis": np.array([-0.11, -0.17, -0.065]),
+}
+
+
+@pytest.mark.parametrize("transform", list(TRANSFORMS))
+def test_the_rearing_elephant_embeds_by_itself(transform, tmp_path):
+    """The elephant stands on three legs with a foreleg lifted forward, its hind legs spread,
+    its trunk raised and curled into a loop and its tail too short to be a branch, in any of the
+    orientations and units. The fit puts the snout at the trunk's end, the chest at the
+    shoulders and the pelvis at the hips (not back to front), and the SD result reads as SD (the
+    elephant's head reaches up its trunk, 2.57 on its input skeleton: hence the lower
+    proportion)."""
+    move, rewind, up = TRANSFORMS[transform]
+    vertices, faces = arrays(cgal("elephant"))
+    report, found = embedded(custom(move(vertices), rewind(faces)), tmp_path, head_proportion=2.0)
+    assert report["skeleton_template"] == 2 and report["embedding_cost"] <= 0.6
+    assert AXES[report["up_axis"]] == up
+    height = report["input_measured_height"]
+    picked = {n: move(p[None])[0] for n, p in ELEPHANT.items()}
+    # The snout is the trunk end's front-most point, a little off its very tip.
+    assert np.linalg.norm(found["snout"] - picked["trunk tip"]) < 0.12 * height
+    # The hips are where the spread hind legs meet the body (0.24 apart along the body): back
+    # to front, each junction would be over a quarter of the height off.
+    assert np.linalg.norm(found["chest"] - picked["chest"]) < 0.12 * height
+    assert np.linalg.norm(found["pelvis"] - picked["pelvis"]) < 0.12 * height
+    # The head joint is at the skull, below the trunk's loop, not up the trunk.
+    u = rotation(up)[:, 1]
+    assert found["head"] @ u < 0.5 * (found["chest"] + found["snout"]) @ u
     sd_at_a_glance(report)
+
+
+def test_with_hints_a_costly_fit_is_followed(tmp_path):
+    """The user's hints rule: a hand pinned down at the knee makes the fit cost more than a
+    plausible one (the hand's chain now reaches the ground), but the filter follows the hint and
+    reports the cost instead of refusing."""
+    hero = procedural("humanoid_A")
+    pinned = hero.joints["l_knee"] + [0.05, 0.0, 0.0]
+    hints = tmp_path / "hints.pp"
+    picked_points(hints, {"l_hand": pinned})
+    report, found = embedded(mesh_set(hero), tmp_path, skeleton_hints=str(hints))
+    assert report["embedding_cost"] > 0.6
+    assert np.array_equal(found["l_hand"], pinned)
 
 
 def test_bad_hints_are_refused_by_name(tmp_path):

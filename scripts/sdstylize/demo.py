@@ -2,11 +2,9 @@
 
 The samples are the ones `make setup` fetched and generated (build/samples): the procedural
 humanoid and quadruped with their exact skeletons, CGAL's Armadillo and camel with the
-skeletons the project ships (data/skeletons), CGAL's man, Homer, cow and bull with the skeleton
-the filter embeds itself, and CGAL's elephant with the skeleton it embeds following the hints the
-project ships (data/hints: alone, it finds no plausible fit for the rearing elephant). Each gets
-its SD mesh, its report and a before/after picture; out/index.png puts all the pictures on one
-sheet."""
+skeletons the project ships (data/skeletons), and CGAL's man, Homer, cow, charging bull and
+rearing elephant with the skeleton the filter embeds itself. Each gets its SD mesh, its report and
+a before/after picture; out/index.png puts all the pictures on one sheet."""
 
 from __future__ import annotations
 
@@ -20,14 +18,12 @@ from .api import stylize
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "build" / "samples"
 SKELETONS = REPO / "data" / "skeletons"
-HINTS = REPO / "data" / "hints"
 
 
 @dataclass(frozen=True)
 class Sample:
     mesh: Path
     skeleton: Path | None = None  # None: the filter embeds one
-    hints: Path | None = None
     params: dict[str, float] = field(default_factory=dict)
 
 
@@ -36,18 +32,13 @@ DEMO = {
     "dog": Sample(SAMPLES / "procedural/quadruped.ply", params={"head_proportion": 2.2}),
     "armadillo": Sample(SAMPLES / "cgal/armadillo.off", SKELETONS / "armadillo.skeleton.json"),
     "camel": Sample(
-        SAMPLES / "cgal/camel.off",
-        SKELETONS / "camel.skeleton.json",
-        None,
-        {"head_proportion": 3.0},
+        SAMPLES / "cgal/camel.off", SKELETONS / "camel.skeleton.json", {"head_proportion": 3.0}
     ),
     "man": Sample(SAMPLES / "cgal/man.off"),
     "homer": Sample(SAMPLES / "cgal/homer.off", params={"head_proportion": 2.0}),
     "cow": Sample(SAMPLES / "cgal/cow.off"),
     "bull": Sample(SAMPLES / "cgal/bull.off"),
-    "elephant": Sample(
-        SAMPLES / "cgal/elephant.off", hints=HINTS / "elephant.pp", params={"head_proportion": 2.0}
-    ),
+    "elephant": Sample(SAMPLES / "cgal/elephant.off", params={"head_proportion": 2.0}),
 }
 
 
@@ -66,7 +57,6 @@ def main(argv: list[str] | None = None) -> int:
             sample.mesh,
             out,
             skeleton=sample.skeleton,
-            skeleton_hints=sample.hints,
             picture=picture,
             **sample.params,
         )

@@ -316,20 +316,22 @@ Eigen::Vector3d snap_perpendicular(const Eigen::Vector3d& v, const Eigen::Vector
 }
 
 /// The first local maximum of the depth walking from the axis's tip to sample `stop`: where the
-/// depth, having risen to 1.5 times its value at the tip (where the end cap makes it noisy),
-/// falls again by a sixth. A skull that merges into a thicker neck without such a narrowing (a
-/// bull's lowered head) is the walk's most prominent local maximum, if one dips by 2%.
-int first_bulge(const DistanceField& field, const Axis& axis, int stop) {
+/// depth, having risen to 1.5 times its value at the tip (where the end cap makes it noisy) and
+/// to at least `least` (a trunk's or a tail's wiggles are no skull), falls again by a sixth. A
+/// skull that merges into a thicker neck without such a narrowing (a bull's lowered head) is
+/// the walk's most prominent local maximum, if one dips by 2%.
+int first_bulge(const DistanceField& field, const Axis& axis, int stop, double least) {
   int best = axis.size() - 1;
   const double tip = std::max(field.at(axis.points[best]), field.spacing);
+  const double risen = std::max(1.5 * tip, least);
   double top = tip, low = tip, prominence = 1.02;
   int bump = -1;
   for (int i = axis.size() - 2; i >= stop; --i) {
     const double d = field.at(axis.points[i]);
     if (d > top) {
-      if (top > 1.5 * tip && top / low > prominence) prominence = top / low, bump = best;
+      if (top > risen && top / low > prominence) prominence = top / low, bump = best;
       top = low = d, best = i;
-    } else if (d < top * 5.0 / 6.0 && top > 1.5 * tip) {
+    } else if (d < top * 5.0 / 6.0 && top > risen) {
       return best;
     } else {
       low = std::min(low, d);
@@ -733,12 +735,20 @@ void place_quadruped(Placer& P, Eigen::Vector3d* facing) {
   place_quadruped_legs(P, fore, fore_roots, fore_sides, true, P.center("pelvis"));
   Eigen::Vector3d dir;
   P.joint["snout"] = P.tip(head, &dir);
-  // Head: the skull is the first bulge of the field coming back from the snout; the neck
-  // meets it about 0.7 of its radius behind its centre.
-  const int skull = first_bulge(P.field, head, roots[4]);
+  // Head: the skull is the first bulge of the field coming back from the snout, at least a
+  // quarter as deep as the torso, and not inside the chest's sphere; the neck meets it about 0.7
+  // of its radius behind its centre. (Where the head chain leaves the torso is no bound: a
+  // trunk is taken for the limb there.)
+  const double r_chest = std::max(P.field.at(head.points.front()), P.field.spacing);
+  int stop = roots[4];
+  for (int i = 0; i < stop; ++i)
+    if ((head.points[i] - head.points.front()).norm() > r_chest) {
+      stop = i;
+      break;
+    }
+  const int skull = first_bulge(P.field, head, stop, P.graph.radii.maxCoeff() / 4);
   const double r_skull = std::max(P.field.at(head.points[skull]), P.field.spacing);
-  P.joint["head"] =
-      head.at(std::max(head.arclength[roots[4]], head.arclength[skull] - 0.7 * r_skull));
+  P.joint["head"] = head.at(std::max(head.arclength[stop], head.arclength[skull] - 0.7 * r_skull));
   P.joint["pelvis"] = 0.5 * (P.joint["a_hip"] + P.joint["b_hip"]);
   P.joint["chest"] = 0.5 * (P.joint["c_shoulder"] + P.joint["d_shoulder"]);
   if (P.discrete.nodes.count("tail_tip")) {
@@ -756,20 +766,23 @@ void place_quadruped(Placer& P, Eigen::Vector3d* facing) {
     P.notes->push_back("facing " + axis_name(*facing) + ": from the pelvis to the chest");
   }
   // The snout is the head's front-most point, leaning down (a muzzle, not the forehead of a
-  // lowered head), where it is thick (not a horn or an ear that the neck chain may end at): the
-  // extreme surface vertex near the head, not far below it, with a third of the head's depth
+  // lowered head), where it is thick: the extreme surface vertex near the head and within two
+  // skull radii of the chain's end (which the search put on the thickest branch off the head:
+  // a muzzle, or an elephant's trunk), not far below the head, with a third of the head's depth
   // behind it. (Vertices deep inside are those of overlapping components.)
   const Eigen::Vector3d level = (*facing - facing->dot(P.up) * P.up).normalized();
   const Eigen::Vector3d forward = (level - 0.4 * P.up).normalized();
   const Eigen::Vector3d nape = P.joint["head"];
   const double depth = std::max(P.field.at(nape), P.field.spacing);
   const double reach = std::max(1.5 * (P.joint["snout"] - nape).norm(), 5 * depth);
+  const Eigen::Vector3d end = P.joint["snout"];
   double best = -kInf;
   for (Eigen::Index i = 0; i < P.V.rows(); ++i) {
     const Eigen::Vector3d v = P.V.row(i).transpose();
     const double ahead = (v - nape).dot(forward);
-    if (ahead <= best || (v - nape).norm() > reach || P.up.dot(v - nape) < -2 * depth ||
-        P.field.at(v) > P.field.spacing || P.field.at(v - depth / 3 * forward) < depth / 6)
+    if (ahead <= best || (v - nape).norm() > reach || (v - end).norm() > 2 * depth ||
+        P.up.dot(v - nape) < -2 * depth || P.field.at(v) > P.field.spacing ||
+        P.field.at(v - depth / 3 * forward) < depth / 6)
       continue;
     best = ahead;
     P.joint["snout"] = P.end_cap(v, level, depth);

@@ -11,8 +11,10 @@
 // each about 1 when clearly wrong (D = the mesh's bounding-box diagonal):
 //   overlap     chains that share their start: the length of the common start of the shortest
 //               paths from a junction to two of its chain ends (or to an end and the other
-//               junction), summed, / D (0 when the junction is their branch point);
-//   symmetry    |l - r| / mean of the graph lengths of left and right chains beyond 10%, and,
+//               junction) beyond the junction's sphere, summed, / D (0 when the junction is
+//               their branch point, or within a sphere radius of it in a fat body);
+//   symmetry    |l - r| / mean of the graph lengths of left and right chains beyond 10% (25%
+//               for a quadruped: it strides and rears), and,
 //               when the mesh has a mirror plane, the distance of each end to its partner's
 //               mirror image / D;
 //   proportion  squared log-excess of length ratios outside generous bounds (arm / leg, spine
@@ -63,6 +65,10 @@ constexpr double kWeightThickness = 0.5;
 constexpr double kWeightUnused = 1.0;
 constexpr double kWeightPin = 100.0;
 constexpr double kNoTailPenalty = 0.05;
+/// Left and right chains may differ this much (relative) for free: a quadruped striding or
+/// rearing bends and spreads its legs more than a biped standing in one of the poses.
+constexpr double kBipedTolerance = 0.1;
+constexpr double kQuadrupedTolerance = 0.25;
 /// A lifted foot or paw costs this fraction of lift (see pair_lift).
 constexpr double kRaisedFoot = 0.25;
 /// Unused branches off the head (ears, horns, a trunk's loop) cost this fraction.
@@ -116,9 +122,9 @@ double pair_lift(double a, double b) {
   return lift(std::min(a, b)) + kRaisedFoot * lift(std::max(a, b));
 }
 
-/// Relative difference of two chain lengths beyond 10% (poses bend limbs unequally).
-double asymmetry(double a, double b) {
-  return std::max(0.0, std::abs(a - b) / std::max(0.5 * (a + b), 1e-300) - 0.1);
+/// Relative difference of two chain lengths beyond a tolerance (poses bend limbs unequally).
+double asymmetry(double a, double b, double tolerance) {
+  return std::max(0.0, std::abs(a - b) / std::max(0.5 * (a + b), 1e-300) - tolerance);
 }
 
 /// Squared log-excess of `ratio` outside [lo, hi].
@@ -211,6 +217,12 @@ Junction make_junction(const Context& c, int node) {
   return j;
 }
 
+/// The common start of two chains from junction x beyond x's own sphere: within it the chains
+/// are still in the joint (a hip whose leg hangs ahead of it in a fat body).
+double shared_start(const Context& c, int x, const Tree& a, const Tree& b) {
+  return std::max(0.0, common_start(x, a, b) - c.graph.radii[x]);
+}
+
 /// Orientation-dependent data of one up axis.
 struct Frame {
   Eigen::Vector3d up;
@@ -255,13 +267,13 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
     for (int m = 0; m < members; ++m) {
       used |= uint64_t{1} << e[m];
       // The chain does not start towards the other junction.
-      overlap += common_start(x.node, c.end_tree[e[m]], y.tree);
+      overlap += shared_start(c, x.node, c.end_tree[e[m]], y.tree);
       length[g] += c.end_tree[e[m]].dist[x.node] / members;
     }
     if (gs.pair) {
       const double da = c.end_tree[e[0]].dist[x.node], db = c.end_tree[e[1]].dist[x.node];
-      overlap += common_start(x.node, c.end_tree[e[0]], c.end_tree[e[1]]);
-      symmetry += asymmetry(da, db);
+      overlap += shared_start(c, x.node, c.end_tree[e[0]], c.end_tree[e[1]]);
+      symmetry += asymmetry(da, db, s.biped ? kBipedTolerance : kQuadrupedTolerance);
       if (c.mirror) mirror += (reflect(c.center(c.ends[e[0]])) - c.center(c.ends[e[1]])).norm() / D;
     } else if (c.mirror) {
       mirror += std::abs(c.mirror->normal.dot(c.center(c.ends[e[0]])) - c.mirror->offset) / D;
@@ -272,7 +284,7 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
       if (s.groups[k].junction != gs.junction || b[0] < 0) continue;
       for (int m = 0; m < members; ++m)
         for (int n = 0; n < (s.groups[k].pair ? 2 : 1); ++n)
-          overlap += common_start(x.node, c.end_tree[e[m]], c.end_tree[b[n]]);
+          overlap += shared_start(c, x.node, c.end_tree[e[m]], c.end_tree[b[n]]);
     }
   }
   overlap /= D;
@@ -312,15 +324,17 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
   // An unused branch's length is its persistence, or its distance to the embedded skeleton
   // when shorter: the Gromov product of its tip with the chain it leaves from (a horn leaves
   // the snout's chain at the skull, wherever it ranks in the merge tree). Branches off the
-  // head beyond the neck are cheap: the head's snout is the one with the thickest tip.
+  // head beyond the neck are cheap: the head's snout is the one with the thickest tip, and
+  // a thicker tail tip, or branch off the tail's chain (a muzzle), says that the head was
+  // taken for the tail.
   const double reference = std::max(length[0], 1e-12 * D);
-  const int head = 2;
+  const int head = 2, tail = 3;
   double thickest_appendage = 0;
   for (size_t u = 0; u < c.ends.size(); ++u) {
     if (used >> u & 1) continue;
     const Tree& tu = c.end_tree[u];
     double branch = tu.dist[j[1]->node] + tu.dist[j[0]->node] - spine;
-    bool off_head = false;
+    bool off_head = false, off_tail = false;
     for (size_t g = 0; g < s.groups.size(); ++g)
       for (int m = 0; m < (s.groups[g].pair ? 2 : 1); ++m) {
         const int e = group_ends[g][m];
@@ -329,14 +343,18 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
         const double b = tu.dist[x] + tu.dist[c.ends[e]] - c.end_tree[e].dist[x];
         if (b < branch) {
           branch = b;
-          off_head = static_cast<int>(g) == head && tu.dist[x] - 0.5 * b > c.graph.radii[x];
+          const bool beyond = tu.dist[x] - 0.5 * b > c.graph.radii[x];
+          off_head = static_cast<int>(g) == head && beyond;
+          off_tail = !s.biped && static_cast<int>(g) == tail && beyond;
         }
       }
     const double length = std::min(c.persistence[u], 0.5 * branch);
     unused += (off_head ? kHeadAppendage : 1.0) * std::pow(std::min(length / reference, 1.5), 2);
-    if (off_head) thickest_appendage = std::max(thickest_appendage, c.tip_radius[u]);
+    if (off_head || off_tail) thickest_appendage = std::max(thickest_appendage, c.tip_radius[u]);
   }
   if (!s.biped) {
+    if (group_ends[tail][0] >= 0)
+      thickest_appendage = std::max(thickest_appendage, c.tip_radius[group_ends[tail][0]]);
     thickness += std::max(
         0.0, std::log((thickest_appendage + floor) / (c.tip_radius[group_ends[head][0]] + floor)));
   }
@@ -483,7 +501,7 @@ std::vector<Option> group_options(const Context& c, const Frame& f, int g, const
   const int k = static_cast<int>(c.ends.size());
   const double D = c.diagonal, H = std::max(f.hi - f.lo, 1e-12 * D);
   auto height = [&](int e) { return (f.up.dot(c.center(c.ends[e])) - f.lo) / H; };
-  auto through = [&](int e) { return common_start(x.node, c.end_tree[e], y.tree); };
+  auto through = [&](int e) { return shared_start(c, x.node, c.end_tree[e], y.tree); };
   auto pin_of = [&](int e, const std::string& name) {
     auto it = c.pinned.find(name);
     return it == c.pinned.end()
@@ -506,10 +524,11 @@ std::vector<Option> group_options(const Context& c, const Frame& f, int g, const
     for (int b = a + 1; b < k; ++b) {
       if (!std::isfinite(c.end_tree[b].dist[x.node])) continue;
       const double da = c.end_tree[a].dist[x.node], db = c.end_tree[b].dist[x.node];
-      double cost = kWeightOverlap *
-                    (common_start(x.node, c.end_tree[a], c.end_tree[b]) + through(a) + through(b)) /
-                    D;
-      cost += kWeightSymmetry * asymmetry(da, db);
+      double cost =
+          kWeightOverlap *
+          (shared_start(c, x.node, c.end_tree[a], c.end_tree[b]) + through(a) + through(b)) / D;
+      cost +=
+          kWeightSymmetry * asymmetry(da, db, c.spec.biped ? kBipedTolerance : kQuadrupedTolerance);
       if (ground) cost += kWeightGround * pair_lift(height(a), height(b));
       if (c.mirror) {
         const Eigen::Vector3d pa = c.center(c.ends[a]), pb = c.center(c.ends[b]);

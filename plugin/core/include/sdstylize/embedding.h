@@ -42,9 +42,9 @@ struct EmbeddingTimings {
 
 /// Above this cost no template fits the mesh plausibly. The cost is the discrete search's
 /// penalty (a sum of dimensionless terms, each about 1 for one clearly wrong feature, see
-/// embedding_search.cpp). Measured: 0.07 to 0.36 on the sample characters (CGAL, procedural,
-/// anny), 0.69 and 0.88 for two cubes, 2.2 to 3 for capsules, 4.5 for a torus; the other
-/// template of a character costs 0.6 to 4.
+/// embedding_search.cpp). Measured: 0.06 to 0.46 on the sample characters (CGAL, procedural,
+/// anny; the rearing elephant 0.44), 0.69 for a cube, 0.72 for a 10:1 stick, 1.15 for a torus;
+/// the other template of a character costs 0.38 to 1.8. Stubby cylinders (5:1) pass at 0.14.
 inline constexpr double kImplausibleEmbeddingCost = 0.6;
 
 struct Embedding {
