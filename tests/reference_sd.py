@@ -859,10 +859,18 @@ def solve(
     return x, float(np.linalg.norm(a @ x - b) / np.linalg.norm(b))
 
 
+def slivers(vertices: Array, faces: IntArray) -> Array:
+    """Faces whose height is below 2% of their longest edge (twice the area over it)."""
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    longest = np.max([((b - a) ** 2).sum(1), ((c - b) ** 2).sum(1), ((a - c) ** 2).sum(1)], axis=0)
+    return np.linalg.norm(face_normals(vertices, faces), axis=1) < 0.02 * longest
+
+
 def fold_count(before: Array, after: Array, faces: IntArray) -> int:
-    """Faces whose normal turned by more than 90 degrees."""
+    """Faces whose normal turned by more than 90 degrees, slivers of `before` aside (their
+    normal turns over when a vertex crosses the near-straight opposite side)."""
     dot = np.einsum("fk,fk->f", face_normals(before, faces), face_normals(after, faces))
-    return int((dot < 0).sum())
+    return int(((dot < 0) & ~slivers(before, faces)).sum())
 
 
 # --------------------------------------------------------------------------------------------

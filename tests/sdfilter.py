@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pymeshlab
+import reference_sd
 import scipy.sparse as sp
 import sdstylize
 
@@ -115,14 +116,9 @@ def uniform_laplacian(faces: np.ndarray, n: int) -> sp.csr_matrix:
     return sp.identity(n) - sp.diags(1.0 / np.maximum(degree, 1)) @ adjacency
 
 
-def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    return np.cross(b - a, c - a)
-
-
 def inverted_faces(before: np.ndarray, after: np.ndarray, faces: np.ndarray) -> int:
-    """Faces whose normal turned by more than 90 degrees."""
-    return int(((face_normals(before, faces) * face_normals(after, faces)).sum(axis=1) < 0).sum())
+    """Folds as the filter counts them (the reference's definition: slivers aside)."""
+    return reference_sd.fold_count(before, after, faces)
 
 
 def sphere_fit(points: np.ndarray) -> tuple[np.ndarray, float, float]:

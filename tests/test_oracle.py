@@ -379,3 +379,8 @@ def test_fold_count() -> None:
     assert ref.fold_count(vertices, moved, faces) == 0
     moved[3] = [0.2, 0.2, 0.1]  # across the shared edge: the second face flips
     assert ref.fold_count(vertices, moved, faces) == 1
+    # A sliver (height 1% of its longest edge) that flips is no fold; at 3% it is.
+    for height, folds in ((0.01, 0), (0.03, 1)):
+        sliver = np.array([[0.0, 0, 0], [1, 0, 0], [0.5, height, 0]])
+        flipped = sliver * [1, -1, 1]
+        assert ref.fold_count(sliver, flipped, np.array([[0, 1, 2]])) == folds

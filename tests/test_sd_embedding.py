@@ -139,6 +139,28 @@ def sd_at_a_glance(report: dict) -> None:
     assert report["measured_head_proportion"] < 0.9 * report["input_measured_head_proportion"]
 
 
+@pytest.mark.parametrize(
+    ("name", "template", "rho"),
+    [
+        ("armadillo", 1, 2.5),
+        ("man", 1, 2.5),
+        ("homer", 1, 2.0),
+        ("camel", 2, 3.0),
+        ("cow", 2, 2.5),
+        ("bull", 2, 2.5),
+        ("elephant", 2, 2.0),
+    ],
+)
+def test_every_cgal_character_comes_out_sd_with_no_skeleton_file(name, template, rho, tmp_path):
+    """The issue's seven CGAL characters, as they come: the filter embeds the right template
+    plausibly, and the result is shorter with a relatively bigger head and no folds (the
+    proportions asked are the demo's)."""
+    report, _ = embedded(mesh_set(cgal(name)), tmp_path, head_proportion=rho)
+    assert report["skeleton_embedded"]
+    assert report["skeleton_template"] == template and report["embedding_cost"] <= 0.6
+    sd_at_a_glance(report)
+
+
 # CGAL's bull, picked on its surface: the muzzle's tip and the two horn tips.
 BULL_MUZZLE = np.array([-0.335, 0.071, 0.316])
 BULL_HORNS = np.array([[-0.485, 0.267, 0.286], [-0.214, 0.261, 0.39]])

@@ -2,6 +2,7 @@
 // Laplacians, mesh diagnosis and the BVH against exact identities and brute force.
 #include "sdstylize/bvh.h"
 #include "sdstylize/laplacian.h"
+#include "sdstylize/measure.h"
 #include "sdstylize/mesh_diagnosis.h"
 #include "shapes.h"
 
@@ -114,6 +115,28 @@ TEST(MeshDiagnosis, RefusesWhatNothingCanUse) {
   Faces bad = a.F;
   bad(0, 0) = 999;
   EXPECT_THROW(diagnose_mesh(a.V, bad), Error);
+}
+
+TEST(InvertedFaces, CountFoldsButNotSlivers) {
+  // Two faces across an edge; moving the far vertex over the edge flips the second one.
+  Vertices V(4, 3);
+  V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0;
+  Faces F(2, 3);
+  F << 0, 1, 2, 1, 3, 2;
+  Vertices moved = V;
+  EXPECT_EQ(count_inverted_faces(V, moved, F), 0);
+  moved.row(3) << 0.2, 0.2, 0.1;
+  EXPECT_EQ(count_inverted_faces(V, moved, F), 1);
+  // A sliver, 1% as high as long, flipped: no fold; at 3% it is one.
+  for (const auto& [height, folds] : {std::pair{0.01, 0}, std::pair{0.03, 1}}) {
+    Vertices sliver(3, 3);
+    sliver << 0, 0, 0, 1, 0, 0, 0.5, height, 0;
+    Vertices flipped = sliver;
+    flipped(2, 1) = -height;
+    const Faces one = (Faces(1, 3) << 0, 1, 2).finished();
+    EXPECT_EQ(is_sliver_face(sliver, one, 0), folds == 0);
+    EXPECT_EQ(count_inverted_faces(sliver, flipped, one), folds) << height;
+  }
 }
 
 TEST(TriangleBVH, AgreesWithBruteForce) {

@@ -1,10 +1,10 @@
 """`make demo`: stylize the sample characters into out/ with before/after pictures.
 
 The samples are the ones `make setup` fetched and generated (build/samples): the procedural
-humanoid and quadruped with their exact skeletons, CGAL's Armadillo and camel with the
-skeletons the project ships (data/skeletons), and CGAL's man, Homer, cow, charging bull and
-rearing elephant with the skeleton the filter embeds itself. Each gets its SD mesh, its report and
-a before/after picture; out/index.png puts all the pictures on one sheet."""
+humanoid and quadruped with their exact skeletons (the files beside them), and CGAL's Armadillo,
+camel, man, Homer, cow, charging bull and rearing elephant with no skeleton file: the filter
+embeds one. Each gets its SD mesh, its report and a before/after picture; out/index.png puts all
+the pictures on one sheet."""
 
 from __future__ import annotations
 
@@ -17,7 +17,6 @@ from .api import stylize
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "build" / "samples"
-SKELETONS = REPO / "data" / "skeletons"
 
 
 @dataclass(frozen=True)
@@ -30,10 +29,8 @@ class Sample:
 DEMO = {
     "humanoid": Sample(SAMPLES / "procedural/humanoid_A.ply"),
     "dog": Sample(SAMPLES / "procedural/quadruped.ply", params={"head_proportion": 2.2}),
-    "armadillo": Sample(SAMPLES / "cgal/armadillo.off", SKELETONS / "armadillo.skeleton.json"),
-    "camel": Sample(
-        SAMPLES / "cgal/camel.off", SKELETONS / "camel.skeleton.json", {"head_proportion": 3.0}
-    ),
+    "armadillo": Sample(SAMPLES / "cgal/armadillo.off"),
+    "camel": Sample(SAMPLES / "cgal/camel.off", params={"head_proportion": 3.0}),
     "man": Sample(SAMPLES / "cgal/man.off"),
     "homer": Sample(SAMPLES / "cgal/homer.off", params={"head_proportion": 2.0}),
     "cow": Sample(SAMPLES / "cgal/cow.off"),

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "sdstylize/measure.h"
 
+#include <algorithm>
 #include <limits>
 
 namespace sds {
@@ -57,9 +58,18 @@ MeshProportions measure_proportions(const Vertices& V, const Rig& rig, const Bod
   return MeshProportions{height.length(), head.length(), width.length()};
 }
 
+bool is_sliver_face(const Vertices& V, const Faces& F, Eigen::Index f) {
+  const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+  const double longest =
+      std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
+  // Twice the area over the longest edge is the height on it.
+  return (b - a).cross(c - a).norm() < 0.02 * longest;
+}
+
 int count_inverted_faces(const Vertices& before, const Vertices& after, const Faces& F) {
   int count = 0;
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    if (is_sliver_face(before, F, f)) continue;
     auto normal = [&](const Vertices& V) {
       const Eigen::Vector3d a = V.row(F(f, 0));
       return Eigen::Vector3d(

@@ -252,7 +252,8 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most
   const Faces& F = setup_.F;
   const int n = static_cast<int>(X.rows());
-  std::vector<char> flipped(F.rows());
+  std::vector<char> flipped(F.rows()), sliver(F.rows());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) sliver[f] = is_sliver_face(setup_.V, F, f);
   auto inverted = [&] {
     const int m = static_cast<int>(F.rows());
 #pragma omp parallel for schedule(static)
@@ -262,7 +263,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
         return Eigen::Vector3d(
             (Eigen::Vector3d(P.row(F(f, 1))) - a).cross(Eigen::Vector3d(P.row(F(f, 2))) - a));
       };
-      flipped[f] = normal(setup_.V).dot(normal(X)) < 0;
+      flipped[f] = !sliver[f] && normal(setup_.V).dot(normal(X)) < 0;
     }
     std::vector<int> faces;
     for (int f = 0; f < m; ++f)

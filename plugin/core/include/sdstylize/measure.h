@@ -28,8 +28,13 @@ struct MeshProportions {
 /// vertex-to-bone assignment.
 MeshProportions measure_proportions(const Vertices& V, const Rig& rig, const BodyAxes& axes);
 
+/// A sliver in V: its height is below 2% of its longest edge. Its normal turns over when a
+/// vertex crosses the near-straight opposite side by that height (CGAL's man has three, under
+/// 0.02% of its height thick), which no one sees: it is no fold.
+bool is_sliver_face(const Vertices& V, const Faces& F, Eigen::Index f);
+
 /// Faces whose normal turned by more than 90 degrees between `before` and `after`: folds, since
-/// the stylization rotates nothing. Degenerate faces are not counted.
+/// the stylization rotates nothing. Degenerate faces and slivers of `before` are not counted.
 int count_inverted_faces(const Vertices& before, const Vertices& after, const Faces& F);
 
 }  // namespace sds
