@@ -161,6 +161,22 @@ def test_every_cgal_character_comes_out_sd_with_no_skeleton_file(name, template,
     sd_at_a_glance(report)
 
 
+# The Armadillo's ear tips, its highest vertices on either side of its head.
+ARMADILLO_EARS = np.array([[-20.3, 97.1, -28.9], [19.9, 96.7, -25.0]])
+
+
+def test_the_armadillo_s_crown_is_between_its_ears(tmp_path):
+    """Its ears are the head's highest branches, so the head chain ends at one: the crown goes
+    on the top of the head between them, over the head joint across the shoulders."""
+    report, found = embedded(mesh_set(cgal("armadillo")), tmp_path)
+    height = report["input_measured_height"]
+    crown = found["head_top"]
+    middle = ARMADILLO_EARS.mean(axis=0)
+    assert abs(crown[0] - middle[0]) < 0.03 * height
+    assert np.linalg.norm(ARMADILLO_EARS - crown, axis=1).min() > 0.1 * height
+    assert crown[1] > found["head"][1] + 0.1 * height
+
+
 # CGAL's bull, picked on its surface: the muzzle's tip and the two horn tips.
 BULL_MUZZLE = np.array([-0.335, 0.071, 0.316])
 BULL_HORNS = np.array([[-0.485, 0.267, 0.286], [-0.214, 0.261, 0.39]])

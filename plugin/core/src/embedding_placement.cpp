@@ -527,6 +527,18 @@ void place_biped_arm(Placer& P, const Axis& arm, int root, const std::string& si
 void place_biped_head(Placer& P, const Axis& head, double shoulder_height,
                       const Eigen::Vector3d& shoulder_mid) {
   const double h = P.field.spacing;
+  // The crown lies across the shoulders from the head joint: the head chain may end at an ear
+  // (the Armadillo's), and the top of the head is between the ears, where the vertical through
+  // that point meets the surface below the ear's tip.
+  Eigen::Vector3d lateral = P.joint["a_shoulder"] - P.joint["b_shoulder"];
+  lateral = (lateral - lateral.dot(P.up) * P.up).normalized();
+  auto midline = [&](const Eigen::Vector3d& crown, const Eigen::Vector3d& chin) {
+    if (!lateral.allFinite()) return crown;
+    Eigen::Vector3d q = crown - lateral.dot(crown - chin) * lateral;
+    const double lowest = P.up.dot(q) - 0.5 * (P.up.dot(q) - shoulder_height);
+    while (P.field.at(q) <= 0 && P.up.dot(q) > lowest) q -= 0.5 * h * P.up;
+    return P.field.at(q) > 0 ? exit_point(P.field, q, P.up, P.height) : crown;
+  };
   const double window = 0.35 * P.height;
   const Eigen::Vector3d start = head.points.back();
   Eigen::Vector3d c = exit_point(P.field, start, P.up, P.height) - 0.5 * h * P.up;
@@ -558,10 +570,11 @@ void place_biped_head(Placer& P, const Axis& head, double shoulder_height,
   if (n < 3 || merged || k == n) {
     const int last = std::max(0, std::min(k, n) - 1);
     const Eigen::Vector3d top_slice = n > 0 ? centre[last] : start;
-    const Eigen::Vector3d crown = exit_point(P.field, top_slice, P.up, P.height);
+    Eigen::Vector3d crown = exit_point(P.field, top_slice, P.up, P.height);
     const double span = std::max(0.0, P.up.dot(crown) - shoulder_height);
     Eigen::Vector3d chin = crown - 0.75 * span * P.up;
     if (P.field.at(chin) <= 0) chin = 0.5 * (chin + head.points.front());
+    crown = midline(crown, chin);
     const Section torso = cross_section(P.field, shoulder_mid, P.up, window);
     P.joint["head"] = chin;
     P.joint["head_top"] = crown - 0.05 * span * P.up;
@@ -573,7 +586,8 @@ void place_biped_head(Placer& P, const Axis& head, double shoulder_height,
     if (area[base] < area[narrow]) narrow = base;
   int chin = narrow;
   while (chin > skull && area[chin] < 1.3 * area[narrow]) --chin;
-  const Eigen::Vector3d crown = exit_point(P.field, centre[skull], P.up, P.height);
+  const Eigen::Vector3d crown =
+      midline(exit_point(P.field, centre[skull], P.up, P.height), centre[chin]);
   P.joint["neck"] = centre[base];
   P.joint["head"] = centre[chin];
   P.joint["head_top"] = crown - 0.05 * std::max(0.0, P.up.dot(crown - centre[chin])) * P.up;
