@@ -91,6 +91,49 @@ def test_cgal_characters_get_their_template_and_axes(
     assert report["plausible"], report["cost_terms"]
 
 
+AXIS = {"+X": 0, "-X": 0, "+Y": 1, "-Y": 1, "+Z": 2, "-Z": 2}
+# Turned so that +Y goes to +Z and +Z to -Y (Z up), or +Y to -X and +X to +Y (X up).
+TURNS = {
+    "Z up": np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]),
+    "X up": np.array([[0.0, 1, 0], [-1, 0, 0], [0, 0, 1]]),
+}
+
+
+def turned_axis(name: str, turn: np.ndarray) -> str:
+    v = np.zeros(3)
+    v[AXIS[name]] = -1.0 if name[0] == "-" else 1.0
+    w = turn @ v
+    k = int(np.argmax(np.abs(w)))
+    return ("+" if w[k] > 0 else "-") + "XYZ"[k]
+
+
+@pytest.mark.parametrize("turn", list(TURNS))
+@pytest.mark.parametrize(
+    ("mesh", "template", "up", "facing"),
+    [
+        ("armadillo", "biped", "+Y", "-Z"),
+        ("homer", "biped", "+Y", "+Z"),
+        ("cow", "quadruped", "+Y", "+X"),
+        ("bull", "quadruped", "+Y", "-X"),
+    ],
+)
+def test_cgal_characters_keep_their_axes_when_turned(
+    tmp_path: Path, mesh: str, template: str, up: str, facing: str, turn: str
+) -> None:
+    """Turned, a character gets the same template and the turned axes: the bull, whose tail
+    and horn once passed for head and tail in Z up, is not back to front."""
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(ea.SAMPLES / "cgal" / f"{mesh}.off"))
+    vertices, faces = ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+    path = _write(tmp_path / "turned.ply", vertices @ TURNS[turn].T, faces, "ply_float")
+    report, skeleton = ea.run_tool(path)
+    expected = (template, turned_axis(up, TURNS[turn]), turned_axis(facing, TURNS[turn]))
+    assert (skeleton["template"], report["up"], report["facing"]) == expected
+    assert report["plausible"], report["cost_terms"]
+
+
 def test_a_hint_pins_its_joint(tmp_path: Path) -> None:
     case = cases()["humanoid_T"]
     hint = case.joints["l_elbow"] + [0.0, 0.02, 0.0]
