@@ -516,7 +516,7 @@ std::vector<Option> group_options(const Context& c, const Frame& f, int g, const
       double cost = kWeightOverlap * through(a) / D + pin_of(a, gs.ends[0]);
       if (c.spec.biped)
         cost += kWeightHeadTop * (1.0 - height(a));
-      else
+      else if (gs.ends[0] == "snout")
         cost += kWeightSpine * snout_behind(c, y.node, x.node, a, H);
       options.push_back({cost, {a, -1}});
       continue;
