@@ -71,18 +71,19 @@ def test_reports_its_axes_and_timings(name: str, up: str, facing: str) -> None:
     assert report["notes"]
 
 
-@pytest.mark.parametrize(
-    ("mesh", "template", "up", "facing"),
-    [
-        ("armadillo", "biped", "+Y", "-Z"),
-        ("man", "biped", "+Z", "-Y"),
-        ("homer", "biped", "+Y", "+Z"),
-        ("camel", "quadruped", "+Y", "+Z"),
-        ("cow", "quadruped", "+Y", "+X"),
-        ("bull", "quadruped", "+Y", "-X"),
-        ("elephant", "quadruped", "+Y", "+X"),
-    ],
-)
+# The CGAL characters: template, up axis and facing as they come.
+CGAL = [
+    ("armadillo", "biped", "+Y", "-Z"),
+    ("man", "biped", "+Z", "-Y"),
+    ("homer", "biped", "+Y", "+Z"),
+    ("camel", "quadruped", "+Y", "+Z"),
+    ("cow", "quadruped", "+Y", "+X"),
+    ("bull", "quadruped", "+Y", "-X"),
+    ("elephant", "quadruped", "+Y", "+X"),
+]
+
+
+@pytest.mark.parametrize(("mesh", "template", "up", "facing"), CGAL)
 def test_cgal_characters_get_their_template_and_axes(
     mesh: str, template: str, up: str, facing: str
 ) -> None:
@@ -108,15 +109,7 @@ def turned_axis(name: str, turn: np.ndarray) -> str:
 
 
 @pytest.mark.parametrize("turn", list(TURNS))
-@pytest.mark.parametrize(
-    ("mesh", "template", "up", "facing"),
-    [
-        ("armadillo", "biped", "+Y", "-Z"),
-        ("homer", "biped", "+Y", "+Z"),
-        ("cow", "quadruped", "+Y", "+X"),
-        ("bull", "quadruped", "+Y", "-X"),
-    ],
-)
+@pytest.mark.parametrize(("mesh", "template", "up", "facing"), CGAL)
 def test_cgal_characters_keep_their_axes_when_turned(
     tmp_path: Path, mesh: str, template: str, up: str, facing: str, turn: str
 ) -> None:

@@ -99,6 +99,8 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
     bvh_build = std::async(std::launch::async, [&] { return TriangleBVH(V, F); });
   }
   diagnosis_ = diagnose_mesh(V, F);
+  slivers_.resize(F.rows());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) slivers_[f] = is_sliver_face(V, F, f);
   if (!setup_.skeleton.layout) throw Error("internal: no skeleton");
   check_skeleton_fits_mesh(setup_.skeleton, V);
   if (setup_.marked.empty()) setup_.marked.assign(n, 0);
@@ -252,8 +254,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most
   const Faces& F = setup_.F;
   const int n = static_cast<int>(X.rows());
-  std::vector<char> flipped(F.rows()), sliver(F.rows());
-  for (Eigen::Index f = 0; f < F.rows(); ++f) sliver[f] = is_sliver_face(setup_.V, F, f);
+  std::vector<char> flipped(F.rows());
   auto inverted = [&] {
     const int m = static_cast<int>(F.rows());
 #pragma omp parallel for schedule(static)
@@ -263,7 +264,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
         return Eigen::Vector3d(
             (Eigen::Vector3d(P.row(F(f, 1))) - a).cross(Eigen::Vector3d(P.row(F(f, 2))) - a));
       };
-      flipped[f] = !sliver[f] && normal(setup_.V).dot(normal(X)) < 0;
+      flipped[f] = !slivers_[f] && normal(setup_.V).dot(normal(X)) < 0;
     }
     std::vector<int> faces;
     for (int f = 0; f < m; ++f)

@@ -126,7 +126,8 @@ class Stylizer {
   double body_width_ = 0;   // Eq. 1's body width: the torso's on the mesh, at least the shoulders'
   SparseMatrix L_, Lt_;     // uniform Laplacian of Eq. 10, and its transpose
   Eigen::VectorXd smooth_;  // per-vertex weight of Eq. 10 (w_s w_i (l / h)^4)
-  Eigen::VectorXd data_;    // per-vertex weight of the position terms
+  std::vector<char> slivers_;  // input faces too flat to fold (is_sliver_face)
+  Eigen::VectorXd data_;       // per-vertex weight of the position terms
   SparseMatrix A_;
   bool iterative_ = false;
   SparseCholesky solver_;  // direct: A's factorization
