@@ -30,6 +30,13 @@ test::Mesh capsule_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b, d
   return m;
 }
 
+/// Adds a capsule from a to b to `mesh` (as a separate component).
+void add_capsule(test::Mesh* mesh, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                 double radius) {
+  const test::Mesh part = capsule_between(a, b, radius);
+  *mesh = mesh->V.rows() ? test::merge(*mesh, part) : part;
+}
+
 struct Character {
   test::Mesh mesh;
   std::map<std::string, Eigen::Vector3d> joints;  // the construction's joints
@@ -59,8 +66,7 @@ Character biped() {
     j[p + "toe"] = {s * 0.1, 0.04, 0.16};
   }
   auto add = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r) {
-    c.mesh =
-        c.mesh.V.rows() ? test::merge(c.mesh, capsule_between(a, b, r)) : capsule_between(a, b, r);
+    add_capsule(&c.mesh, a, b, r);
   };
   add({0, 0.95, 0}, {0, 1.33, 0}, 0.14);
   add({-0.1, 0.9, 0}, {0.1, 0.9, 0}, 0.1);
@@ -102,8 +108,7 @@ Character quadruped() {
     j[p + "hind_paw"] = {s * 0.12, 0.04, -0.32};
   }
   auto add = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r) {
-    c.mesh =
-        c.mesh.V.rows() ? test::merge(c.mesh, capsule_between(a, b, r)) : capsule_between(a, b, r);
+    add_capsule(&c.mesh, a, b, r);
   };
   add(j["pelvis"], j["chest"], 0.16);
   add(j["chest"], j["head"], 0.075);
