@@ -17,7 +17,8 @@ add_library(sdstylize_core STATIC
   src/skeleton.cpp
   src/sparse_cholesky.cpp
   src/stylizer.cpp
-  src/target_skeleton.cpp)
+  src/target_skeleton.cpp
+  src/weld.cpp)
 target_include_directories(sdstylize_core PUBLIC include)
 target_link_libraries(sdstylize_core
   PUBLIC Eigen3::Eigen

@@ -7,6 +7,7 @@
 
 #include <sdstylize/embedding.h>
 #include <sdstylize/stylizer.h>
+#include <sdstylize/weld.h>
 
 #include <QDir>
 #include <QFileInfo>
@@ -249,24 +250,22 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   } else if (!hints_path.isEmpty()) {
     embedding.pinned = sds::meshlab::read_picked_points(hints_path);
   }
-  sds::meshlab::MeshMatrices mm = sds::meshlab::to_matrices(mesh.cm);
-  setup.V = mm.V;
-  setup.F = mm.F;
-  setup.marked = mm.marked;
+  const sds::meshlab::MeshMatrices mm = sds::meshlab::to_matrices(mesh.cm);
   const bool use_quality = par.getBool("use_quality_as_importance");
+  Eigen::VectorXd quality;
   if (use_quality) {
     if (!mesh.hasDataMask(MeshModel::MM_VERTQUALITY))
       throw MLException(
           "SD Stylization: use_quality_as_importance needs per-vertex quality, "
           "and the mesh has none (compute or paint one first)");
-    setup.smoothing_weight = sds::meshlab::vertex_quality(mesh.cm, mm);
+    quality = sds::meshlab::vertex_quality(mesh.cm, mm);
   }
 
   sds::meshlab::Digest digest;
-  digest.add(setup.V.data(), sizeof(double) * setup.V.size());
-  digest.add(setup.F.data(), sizeof(int) * setup.F.size());
-  digest.add(setup.marked.data(), setup.marked.size());
-  digest.add(setup.smoothing_weight.data(), sizeof(double) * setup.smoothing_weight.size());
+  digest.add(mm.V.data(), sizeof(double) * mm.V.size());
+  digest.add(mm.F.data(), sizeof(int) * mm.F.size());
+  digest.add(mm.marked.data(), mm.marked.size());
+  digest.add(quality.data(), sizeof(double) * quality.size());
   digest.add_value(setup.weights);
   digest.add_value(setup.head_radius);
   const bool embed = skeleton_path.isEmpty();
@@ -288,6 +287,14 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   if (!reuse) {
     cached_stylizer_.reset();  // free the old factorization before building a new one
     cached_embedding_.reset();
+    cached_weld_.reset();
+    // Everything works on the mesh with its seams closed: one vertex per position.
+    auto welded = std::make_shared<const sds::WeldedMesh>(sds::weld_vertices(mm.V, mm.F));
+    setup.V = welded->V;
+    setup.F = welded->F;
+    setup.marked = welded->any_copy(mm.marked);
+    if (use_quality) setup.smoothing_weight = welded->least_copy(quality);
+    cached_weld_ = welded;
     if (embed) {
       progress(cb, 5, "SD Stylization: embedding the skeleton");
       auto found =
@@ -320,6 +327,7 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   }
   const std::shared_ptr<const sds::Stylizer> owner = cached_stylizer_;
   const std::shared_ptr<const sds::Embedding> embedded = cached_embedding_;
+  const std::shared_ptr<const sds::WeldedMesh> welded = cached_weld_;
   const sds::Stylizer& stylizer = *owner;
 
   if (!reuse) progress(cb, 80, "SD Stylization: solving");
@@ -335,13 +343,13 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   const QString save_path = par.getSaveFileName("save_skeleton_file");
   if (!save_path.isEmpty()) save_text(save_path, sds::skeleton_to_json(stylizer.setup().skeleton));
   if (par.getBool("inspection_layers")) {
-    sds::meshlab::show_bone_weights(md, mesh.cm, mm, stylizer.rig());
+    sds::meshlab::show_bone_weights(md, mesh.cm, mm, *welded, stylizer.rig());
     sds::meshlab::show_skeleton(md, sds::meshlab::kEmbeddedSkeletonLayer, stylizer.setup().skeleton,
                                 vcg::Color4b(255, 120, 0, 255));
     sds::meshlab::show_skeleton(md, sds::meshlab::kTargetSkeletonLayer, r.posed,
                                 vcg::Color4b(0, 160, 255, 255));
   }
-  sds::meshlab::write_positions(mesh.cm, mm, r.V);
+  sds::meshlab::write_positions(mesh.cm, mm, welded->unweld(r.V));
   if (!reuse) progress(cb, 100, "SD Stylization: done");
 
   const sds::SkeletonProportions& a = r.target.proportions;
@@ -388,6 +396,7 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       {"up_axis",
        embedded ? static_cast<int>(kAxes.indexOf(QString::fromStdString(embedded->up))) : 0},
       // The problems worked around, as numbers (pymeshlab drops strings from the dict).
+      {"welded_vertices", welded->merged_vertices},  // seam copies merged (one per position)
       {"connected_components", d.component_count},
       {"non_manifold_edges", d.non_manifold_edge_count},
       {"boundary_edges", d.boundary_edge_count},

@@ -11,6 +11,7 @@
 namespace sds {
 class Stylizer;
 struct Embedding;
+struct WeldedMesh;
 }  // namespace sds
 
 class FilterSDStylizationPlugin : public QObject, public FilterPlugin {
@@ -48,4 +49,5 @@ class FilterSDStylizationPlugin : public QObject, public FilterPlugin {
   uint64_t cached_setup_ = 0;
   std::shared_ptr<const sds::Stylizer> cached_stylizer_;
   std::shared_ptr<const sds::Embedding> cached_embedding_;  // when the skeleton was embedded
+  std::shared_ptr<const sds::WeldedMesh> cached_weld_;      // the mesh the Stylizer works on
 };

@@ -51,14 +51,16 @@ void show_skeleton(MeshDocument& md, const QString& label, const Skeleton& skele
 }
 
 void show_bone_weights(MeshDocument& md, const CMeshO& input, const MeshMatrices& mm,
-                       const Rig& rig) {
+                       const WeldedMesh& welded, const Rig& rig) {
   MeshModel& m = layer(md, kBoneWeightsLayer);
   // Append copies the live elements in order: row r of the matrices is vertex r of the copy.
   vcg::tri::Append<CMeshO, CMeshO>::MeshCopyConst(m.cm, input);
   m.updateDataMask(MeshModel::MM_VERTCOLOR);
   for (size_t r = 0; r < mm.vertex_of_row.size(); ++r) {
     Eigen::Vector3d mix = Eigen::Vector3d::Zero();
-    for (WeightMatrix::InnerIterator it(rig.weights, static_cast<int>(r)); it; ++it) {
+    for (WeightMatrix::InnerIterator it(rig.weights,
+                                        welded.welded_of[static_cast<Eigen::Index>(r)]);
+         it; ++it) {
       const vcg::Color4b c = bone_color(static_cast<int>(it.col()));
       mix += it.value() * Eigen::Vector3d(c[0], c[1], c[2]);
     }

@@ -8,6 +8,7 @@
 
 #include <common/ml_document/mesh_document.h>
 #include <sdstylize/rig.h>
+#include <sdstylize/weld.h>
 
 namespace sds::meshlab {
 
@@ -19,9 +20,9 @@ inline const QString kBoneWeightsLayer = "SD bone weights";
 void show_skeleton(MeshDocument& md, const QString& label, const Skeleton& skeleton,
                    const vcg::Color4b& color);
 
-/// A copy of `input` (before the stylization) coloured by its bone weights: each bone has a
-/// colour, each vertex the weighted mix of its bones'.
+/// A copy of `input` (before the stylization) coloured by its bone weights (the rig's, on the
+/// welded mesh): each bone has a colour, each vertex the weighted mix of its bones'.
 void show_bone_weights(MeshDocument& md, const CMeshO& input, const MeshMatrices& mm,
-                       const Rig& rig);
+                       const WeldedMesh& welded, const Rig& rig);
 
 }  // namespace sds::meshlab

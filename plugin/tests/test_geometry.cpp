@@ -1,14 +1,17 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-// Laplacians, mesh diagnosis and the BVH against exact identities and brute force.
+// Laplacians, mesh diagnosis, welding and the BVH against exact identities and brute force.
 #include "sdstylize/bvh.h"
 #include "sdstylize/laplacian.h"
 #include "sdstylize/measure.h"
 #include "sdstylize/mesh_diagnosis.h"
+#include "sdstylize/weld.h"
 #include "shapes.h"
 
 #include <gtest/gtest.h>
 #include <Eigen/Dense>
 
+#include <algorithm>
+#include <numeric>
 #include <random>
 
 using namespace sds;
@@ -170,4 +173,119 @@ TEST(TriangleBVH, SkipsTheStartVertexFaces) {
   EXPECT_FALSE(bvh.segment_hits(v, Eigen::Vector3d::Zero(), 0));  // inward: sees the centre
   EXPECT_TRUE(bvh.segment_hits(v, -2 * v, 0));                    // through the far side
   EXPECT_EQ(bvh.count_crossings(Eigen::Vector3d(0.1, 0.2, 0.05), Eigen::Vector3d(5, 0.3, 0.2)), 1);
+}
+
+namespace {
+
+/// Every face with its own three vertices, in a shuffled order: an STL-like export.
+test::Mesh triangle_soup(const test::Mesh& m, unsigned seed) {
+  std::vector<int> order(3 * m.F.rows());
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), std::mt19937(seed));
+  test::Mesh soup;
+  soup.V.resize(static_cast<Eigen::Index>(order.size()), 3);
+  soup.F.resize(m.F.rows(), 3);
+  for (size_t s = 0; s < order.size(); ++s) {
+    const int corner = order[s];
+    soup.V.row(static_cast<Eigen::Index>(s)) = m.V.row(m.F(corner / 3, corner % 3));
+    soup.F(corner / 3, corner % 3) = static_cast<int>(s);
+  }
+  return soup;
+}
+
+}  // namespace
+
+TEST(WeldVertices, KeepsAMeshWithoutCopiesAsItIs) {
+  const test::Mesh m = test::icosphere(2);
+  const WeldedMesh w = weld_vertices(m.V, m.F);
+  EXPECT_EQ(w.merged_vertices, 0);
+  EXPECT_EQ(w.dropped_faces, 0);
+  EXPECT_TRUE(w.V == m.V);
+  EXPECT_TRUE(w.F == m.F);
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i) EXPECT_EQ(w.welded_of[i], i);
+}
+
+TEST(WeldVertices, ATriangleSoupBecomesTheMeshAgain) {
+  const test::Mesh m = test::icosphere(2);
+  const test::Mesh soup = triangle_soup(m, 7);
+  const WeldedMesh w = weld_vertices(soup.V, soup.F);
+  ASSERT_EQ(w.V.rows(), m.V.rows());
+  EXPECT_EQ(w.merged_vertices, soup.V.rows() - m.V.rows());
+  ASSERT_EQ(w.F.rows(), m.F.rows());
+  // The same surface: each welded face is a soup face on the copies' shared rows.
+  for (Eigen::Index f = 0; f < w.F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) EXPECT_TRUE(w.V.row(w.F(f, c)) == soup.V.row(soup.F(f, c)));
+  const MeshDiagnosis d = diagnose_mesh(w.V, w.F);
+  EXPECT_EQ(d.component_count, 1);
+  EXPECT_EQ(d.boundary_edge_count, 0);
+  // Copies get bit-identical values back.
+  const Vertices moved = w.unweld(Vertices(w.V * 2.0));
+  for (Eigen::Index i = 0; i < soup.V.rows(); ++i) EXPECT_TRUE(moved.row(i) == 2.0 * soup.V.row(i));
+}
+
+TEST(WeldVertices, MergesWithinTheToleranceAsBruteForceDoes) {
+  // Points on a coarse lattice, each with copies jittered by up to 0.9 tolerance radius, some
+  // straddling the lattice's (and the buckets') sides; pairs farther than the radius stay apart.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::vector<Eigen::RowVector3d> points;
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::RowVector3d base(unit(rng), unit(rng), unit(rng));
+    const int copies = 1 + static_cast<int>(rng() % 3);
+    for (int c = 0; c < copies; ++c) points.push_back(base);
+  }
+  Vertices V(static_cast<Eigen::Index>(points.size()), 3);
+  for (size_t i = 0; i < points.size(); ++i) V.row(static_cast<Eigen::Index>(i)) = points[i];
+  const double diagonal = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+  const double tolerance = 1e-3, radius = tolerance * diagonal;
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    for (int a = 0; a < 3; ++a) V(i, a) += 0.3 * radius * unit(rng);
+  Faces F(1, 3);
+  F << 0, 1, 2;
+  const WeldedMesh w = weld_vertices(V, F, tolerance);
+  // Brute force: the transitive closure of "within the radius".
+  const Eigen::Index n = V.rows();
+  std::vector<int> label(n);
+  std::iota(label.begin(), label.end(), 0);
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index j = 0; j < n; ++j)
+        if ((V.row(i) - V.row(j)).norm() <= radius && label[j] < label[i]) {
+          label[i] = label[j];
+          changed = true;
+        }
+  }
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < i; ++j)
+      EXPECT_EQ(w.welded_of[i] == w.welded_of[j], label[i] == label[j]) << i << " " << j;
+}
+
+TEST(WeldVertices, DropsCollapsedAndRepeatedFaces) {
+  const test::Mesh m = test::icosphere(1);
+  test::Mesh doubled;
+  doubled.V = m.V;
+  doubled.F.resize(2 * m.F.rows() + 1, 3);
+  doubled.F.topRows(m.F.rows()) = m.F;
+  // The same faces again, reversed (the back of a two-sided card), and one face on one vertex.
+  doubled.F.middleRows(m.F.rows(), m.F.rows()) = m.F.rowwise().reverse();
+  doubled.F.bottomRows(1) << 0, 0, 1;
+  const WeldedMesh w = weld_vertices(doubled.V, doubled.F);
+  EXPECT_TRUE(w.F == m.F);
+  EXPECT_EQ(w.dropped_faces, m.F.rows() + 1);
+}
+
+TEST(WeldVertices, MergesMarksAndImportanceOverCopies) {
+  const test::Mesh soup = triangle_soup(test::icosphere(1), 11);
+  const WeldedMesh w = weld_vertices(soup.V, soup.F);
+  std::vector<char> marked(soup.V.rows(), 0);
+  marked[5] = 1;
+  Eigen::VectorXd importance = Eigen::VectorXd::Ones(soup.V.rows());
+  importance[9] = 0.0;
+  const std::vector<char> m = w.any_copy(marked);
+  const Eigen::VectorXd q = w.least_copy(importance);
+  for (Eigen::Index i = 0; i < w.V.rows(); ++i) {
+    EXPECT_EQ(m[i] != 0, i == w.welded_of[5]);
+    EXPECT_EQ(q[i], i == w.welded_of[9] ? 0.0 : 1.0);
+  }
 }

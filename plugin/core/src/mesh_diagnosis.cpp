@@ -54,27 +54,32 @@ bool is_degenerate_face(const Vertices& V, const Faces& F, int f, double diagona
   return 0.5 * e1.cross(e2).norm() <= tiny * tiny;
 }
 
-MeshDiagnosis diagnose_mesh(const Vertices& V, const Faces& F) {
-  MeshDiagnosis d;
-  d.vertex_count = static_cast<int>(V.rows());
-  d.face_count = static_cast<int>(F.rows());
-  if (d.vertex_count == 0 || d.face_count == 0)
-    throw Error("the mesh has no triangles (" + std::to_string(d.vertex_count) + " vertices, " +
-                std::to_string(d.face_count) +
+double check_mesh_input(const Vertices& V, const Faces& F) {
+  const auto vertices = V.rows(), faces = F.rows();
+  if (vertices == 0 || faces == 0)
+    throw Error("the mesh has no triangles (" + std::to_string(vertices) + " vertices, " +
+                std::to_string(faces) +
                 " faces); SD stylization deforms a triangle mesh: load or reconstruct a surface "
                 "first");
   if (!V.allFinite()) {
     int bad = 0;
-    for (int i = 0; i < d.vertex_count; ++i) bad += V.row(i).allFinite() ? 0 : 1;
+    for (Eigen::Index i = 0; i < vertices; ++i) bad += V.row(i).allFinite() ? 0 : 1;
     throw Error(std::to_string(bad) +
                 " vertices have non-finite (NaN or infinite) coordinates; remove or repair them "
                 "(e.g. Filters > Cleaning and Repairing) before stylizing");
   }
-  if (F.minCoeff() < 0 || F.maxCoeff() >= d.vertex_count)
+  if (F.minCoeff() < 0 || F.maxCoeff() >= vertices)
     throw Error("a face refers to a vertex that does not exist; the mesh is corrupt");
+  const double diagonal = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+  if (!(diagonal > 0.0)) throw Error("all vertices of the mesh coincide; nothing to deform");
+  return diagonal;
+}
 
-  d.diagonal = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
-  if (!(d.diagonal > 0.0)) throw Error("all vertices of the mesh coincide; nothing to deform");
+MeshDiagnosis diagnose_mesh(const Vertices& V, const Faces& F) {
+  MeshDiagnosis d;
+  d.diagonal = check_mesh_input(V, F);
+  d.vertex_count = static_cast<int>(V.rows());
+  d.face_count = static_cast<int>(F.rows());
 
   std::vector<std::pair<int, int>> edges;
   edges.reserve(3 * static_cast<size_t>(d.face_count));

@@ -24,6 +24,11 @@ struct MeshDiagnosis {
   double diagonal = 0.0;
 };
 
+/// Checks what no algorithm here can work with (no vertices or faces, a face index out of range,
+/// a non-finite coordinate, all vertices at one point) and throws Error naming it and the fix.
+/// Returns the bounding-box diagonal.
+double check_mesh_input(const Vertices& V, const Faces& F);
+
 /// Diagnoses a mesh. Throws Error for what no algorithm here can work with: no vertices or
 /// faces, a face index out of range, a non-finite coordinate. Everything else is reported, and
 /// the caller decides what to warn about.
