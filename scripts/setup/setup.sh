@@ -47,6 +47,8 @@ samples=$(PYTHON="$PY" bash scripts/setup/fetch_samples.sh)
 mkdir -p build/samples
 ln -sfn "$samples/cgal" build/samples/cgal
 ln -sfn "$samples/anny" build/samples/anny
+# Real game characters (issue 9), from Debian's game data packages.
+ln -sfn "$(PYTHON="$PY" bash scripts/setup/fetch_corpus.sh)" build/samples/corpus
 want=$(sha256sum scripts/sdstylize/procedural.py | awk '{print $1}')
 if [[ ! -f build/samples/procedural/.stamp || "$(cat build/samples/procedural/.stamp)" != "$want" ]]; then
   step "generating the procedural characters"

@@ -1,0 +1,132 @@
+"""The corpus of real game characters: where each comes from and how it is converted.
+
+Every character is a Debian package's model, converted by `sdstylize.corpus.build` into the
+file a user's pipeline would hand the filter: PLY with per-vertex texture coordinates, or OBJ
+with an .mtl, its vertices duplicated along UV seams as the game stores them and exporters
+write them, its separate parts (rider and horse, weapon, hair, head on its tag) kept apart.
+Nothing is welded or repaired. `scripts/setup/fetch_corpus.sh` downloads the packages and
+runs the conversion; the folder it makes is build/samples/corpus, with manifest.json.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Literal
+
+Template = Literal["biped", "quadruped"]
+
+
+@dataclass(frozen=True)
+class Package:
+    name: str
+    version: str
+    sha256: str
+
+
+MEGAGLEST = Package(
+    "megaglest-data", "3.13.0-3", "ed4783d9fc78e201a548b266f7c30325eb16cfd58a20bf4597dd6e622f84a07e"
+)
+OPENARENA = Package(
+    "openarena-data",
+    "0.8.5split-14",
+    "fa68862434f02a826b7ef22008f25f406623abf4e37113c1bfab5460065483c8",
+)
+MINETEST = Package(
+    "minetest-data",
+    "5.6.1+dfsg+~1.9.0mt8+dfsg-2",
+    "91371dd2bd51cfcd4fa60c138667989a47047dfe1a47f7523b9ad1782d397585",
+)
+PACKAGES = (MEGAGLEST, OPENARENA, MINETEST)
+
+_UNITS = "usr/share/games/megaglest/techs/megapack/factions"
+_PLAYER_API = "usr/share/games/minetest/games/minetest_game/mods/player_api/models"
+_PLAYERS = "usr/share/games/openarena/baseoa/pak0.pk3"
+
+
+@dataclass(frozen=True)
+class Character:
+    """One corpus character: its source, the frame taken, what it should be recognised as."""
+
+    name: str
+    package: str
+    members: tuple[str, ...]
+    """Paths in the package (a pk3 member after "!")."""
+    source: Literal["g3d", "md3", "b3d"]
+    frame: str
+    template: Template
+    up: str
+    format: Literal["ply", "obj"]
+
+    @property
+    def file(self) -> str:
+        return f"{self.name}.{self.format}"
+
+
+def _unit(name: str, faction: str, unit: str, model: str, template: Template, fmt="ply"):
+    member = f"{_UNITS}/{faction}/units/{unit}/models/{model}.g3d"
+    return Character(name, MEGAGLEST.name, (member,), "g3d", "0", template, "+Y", fmt)
+
+
+def _player(name: str, skin: str) -> Character:
+    folder = f"{_PLAYERS}!models/players/{name}"
+    members = tuple(f"{folder}/{p}.md3" for p in ("lower", "upper", "head"))
+    members += (
+        f"{folder}/animation.cfg",
+        *(f"{folder}/{p}_{skin}.skin" for p in ("lower", "upper", "head")),
+    )
+    frame = "LEGS_IDLE / TORSO_STAND (animation.cfg), head 0"
+    return Character(name, OPENARENA.name, members, "md3", frame, "biped", "+Z", "obj")
+
+
+CHARACTERS: tuple[Character, ...] = (
+    # Bipeds
+    _player("sarge", "default"),
+    _player("sorceress", "red"),
+    Character(
+        "minetest_player",
+        MINETEST.name,
+        tuple(f"{_PLAYER_API}/{f}" for f in ("character.b3d", "character.png")),
+        "b3d",
+        "rest pose",
+        "biped",
+        "+Y",
+        "obj",
+    ),
+    _unit("anubis_warrior", "egypt", "anubis_warrior", "anubis_standing", "biped"),
+    _unit("mummy", "egypt", "mummy", "mummy_standing", "biped"),
+    _unit("indian_archer", "indian", "archer", "archer_standing", "biped", "obj"),
+    _unit("shaman", "indian", "shaman", "shaman_standing", "biped"),
+    _unit("battlemage", "magic", "battlemage", "battlemage_standing", "biped"),
+    _unit("behemoth", "magic", "behemoth", "behemoth_standing", "biped"),
+    _unit("valkyrie", "norsemen", "valkyrie", "valkyrie_standing", "biped"),
+    _unit("thor", "norsemen", "thor", "thor_standing", "biped"),
+    _unit("princess", "persian", "princess", "princess_standing", "biped", "obj"),
+    _unit("gladiator", "romans", "gladiator", "g_stand", "biped"),
+    _unit("roman_general", "romans", "general", "general_idle1", "biped"),
+    # Quadrupeds
+    _unit("bull", "indian", "bull", "bull_standing", "quadruped"),
+    _unit("sheep", "persian", "sheep", "sheep_standing", "quadruped"),
+    _unit("wild_sow", "norsemen", "wild_sow", "pig_standing", "quadruped"),
+    _unit("war_elephant", "persian", "elephant", "elephant_idle", "quadruped"),
+    _unit("indian_horseman", "indian", "horseman", "horseman_standing", "quadruped", "obj"),
+    _unit("roman_cavalry", "romans", "cavalry", "calvary_idle1", "quadruped"),
+    _unit("tribune", "romans", "tribune", "tribune_idle", "quadruped"),
+    _unit("flying_valkyrie", "norsemen", "flying_valkyrie", "flyingvalkyrie_standing", "quadruped"),
+)
+
+
+def manifest(characters: tuple[Character, ...] = CHARACTERS) -> str:
+    """The manifest.json of the corpus folder: packages (with versions) and characters."""
+    versions = {p.name: p.version for p in PACKAGES}
+    rows = [asdict(c) | {"file": c.file, "version": versions[c.package]} for c in characters]
+    return json.dumps({"packages": [asdict(p) for p in PACKAGES], "characters": rows}, indent=1)
+
+
+def folder() -> Path:
+    """build/samples/corpus of the repository (made by `make setup`)."""
+    path = Path(__file__).resolve().parents[3] / "build" / "samples" / "corpus"
+    if not (path / "manifest.json").is_file():
+        raise FileNotFoundError(f"{path} is missing: run `make setup`")
+    return path

@@ -1,0 +1,69 @@
+"""The corpus of real game characters (issue 9), each loaded exactly as it comes and stylized at
+the defaults with no skeleton file: at least 90% of them must come out clean by the four
+checks of sdstylize.quality.
+
+The characters are built by `make setup` (scripts/setup/fetch_corpus.sh) from Debian's game
+data packages into build/samples/corpus; sdstylize.corpus lists them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymeshlab
+import pytest
+from sdstylize import corpus, quality
+from sdstylize.meshio import quarantine
+
+TARGET = 0.9
+"""The share of the corpus that must come out clean (issue 9)."""
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, quality.Run]:
+    folder = corpus.folder()
+    return {
+        c.name: quality.run(folder / c.file, expected_template=c.template, up=c.up)
+        for c in corpus.CHARACTERS
+    }
+
+
+def loaded(character: corpus.Character) -> pymeshlab.Mesh:
+    meshes = pymeshlab.MeshSet()
+    with quarantine(meshes):
+        meshes.load_new_mesh(str(corpus.folder() / character.file))
+    return meshes.current_mesh()
+
+
+def test_the_corpus_has_what_issue_9_asks_for():
+    templates = [c.template for c in corpus.CHARACTERS]
+    assert len(templates) >= 20
+    assert templates.count("biped") >= 8 and templates.count("quadruped") >= 8
+    seams = parts = low_poly = textured = 0
+    for character in corpus.CHARACTERS:
+        mesh = loaded(character)
+        vertices, faces = mesh.vertex_matrix(), mesh.face_matrix()
+        seams += len(quality.coincident_pairs(vertices)) > 0
+        parts += quality.welded_parts(vertices, faces).max() > 0
+        low_poly += 100 <= len(vertices) <= 2000
+        textured += mesh.has_vertex_tex_coord() or mesh.has_wedge_tex_coord()
+    assert min(seams, parts, low_poly, textured) >= 5, (seams, parts, low_poly, textured)
+
+
+def test_the_files_are_as_the_games_store_them():
+    """Nothing welded: a B3D box figure keeps a vertex per corner of each side."""
+    (player,) = (c for c in corpus.CHARACTERS if c.name == "minetest_player")
+    vertices = loaded(player).vertex_matrix()
+    assert len(vertices) == 168 and len(np.unique(vertices, axis=0)) < len(vertices) / 2
+
+
+def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quality.Run]):
+    failures = {
+        name: run.error or "; ".join(run.quality.failures())
+        for name, run in runs.items()
+        if run.quality is None or not run.quality.clean
+    }
+    clean = len(runs) - len(failures)
+    listed = "\n".join(f"  {name}: {reason}" for name, reason in failures.items())
+    assert clean >= TARGET * len(runs), (
+        f"{clean} of {len(runs)} characters clean, the target is {TARGET:.0%}; failures:\n{listed}"
+    )
