@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Fetches the corpus of real game characters (issue 9) from Debian's archive into the cache and
 # prints its folder: megaglest-data 3.13.0-3 (G3D units), openarena-data 0.8.5split-14 (MD3
-# players), minetest-data 5.6.1+dfsg+~1.9.0mt8+dfsg-2 (the B3D player), about 290 MB of
-# packages. Only the members the characters need are extracted; sdstylize.corpus.build
-# converts them to PLY and OBJ and writes manifest.json. Idempotent: a folder completed by the
-# same converter is reused.
+# players), minetest-data 5.6.1+dfsg+~1.9.0mt8+dfsg-2 (the B3D player) and ufoai-data 2.5-2
+# (MD2 soldiers and aliens), about 600 MB of packages. Only the members the characters need are
+# extracted; sdstylize.corpus.build converts them to PLY and OBJ and writes manifest.json.
+# Idempotent: a folder completed by the same converter is reused.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 # shellcheck source=apt_private.sh
@@ -13,12 +13,9 @@ source "$here/apt_private.sh"
 cache=${SDSTYLIZE_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/sdstylize}
 out="$cache/corpus"
 python=${PYTHON:-python3}
-# package version sha256 (also in scripts/sdstylize/corpus/__init__.py, which the manifest cites)
-packages=(
-  "megaglest-data 3.13.0-3 ed4783d9fc78e201a548b266f7c30325eb16cfd58a20bf4597dd6e622f84a07e"
-  "openarena-data 0.8.5split-14 fa68862434f02a826b7ef22008f25f406623abf4e37113c1bfab5460065483c8"
-  "minetest-data 5.6.1+dfsg+~1.9.0mt8+dfsg-2 91371dd2bd51cfcd4fa60c138667989a47047dfe1a47f7523b9ad1782d397585"
-)
+# "package version sha256" lines, from the corpus's own table (scripts/sdstylize/corpus).
+corpus() { PYTHONPATH="$here/.." "$python" -m sdstylize.corpus.build "$@"; }
+mapfile -t packages < <(corpus --packages)
 # The converter's version: a changed reader or writer rebuilds the folder.
 stamp=$(cat "$here"/../sdstylize/corpus/*.py | sha256sum | awk '{print $1}')
 
@@ -53,13 +50,13 @@ tmp=$(mktemp -d "$cache/.corpus-tmp-XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
 for entry in "${packages[@]}"; do
   read -r name version _ <<<"$entry"
-  mapfile -t members < <(PYTHONPATH="$here/.." "$python" -m sdstylize.corpus.build --members "$name")
+  mapfile -t members < <(corpus --members "$name")
   mkdir -p "$tmp/source/$name"
   dpkg-deb --fsys-tarfile "$cache/debs/${name}_${version//:/%3a}_all.deb" |
     tar -x -C "$tmp/source/$name" --wildcards "${members[@]}"
 done
 echo "setup: converting the corpus characters" >&2
-PYTHONPATH="$here/.." "$python" -m sdstylize.corpus.build "$tmp/source" "$tmp/corpus"
+corpus "$tmp/source" "$tmp/corpus"
 rm -rf "$out"
 mv "$tmp/corpus" "$out"
 echo "$stamp" >"$out/.complete"

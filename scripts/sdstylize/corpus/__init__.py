@@ -38,10 +38,14 @@ MINETEST = Package(
     "5.6.1+dfsg+~1.9.0mt8+dfsg-2",
     "91371dd2bd51cfcd4fa60c138667989a47047dfe1a47f7523b9ad1782d397585",
 )
-PACKAGES = (MEGAGLEST, OPENARENA, MINETEST)
+UFOAI = Package(
+    "ufoai-data", "2.5-2", "de889e5fe78c054724c3fa584e26591362f3e479488e92c9788ce1cd68b6ac22"
+)
+PACKAGES = (MEGAGLEST, OPENARENA, MINETEST, UFOAI)
 
 _UNITS = "usr/share/games/megaglest/techs/megapack/factions"
 _PLAYER_API = "usr/share/games/minetest/games/minetest_game/mods/player_api/models"
+_UFO_MODELS = "usr/share/games/ufoai/base/0models.pk3!models"
 _PLAYERS = "usr/share/games/openarena/baseoa/pak0.pk3"
 
 
@@ -53,7 +57,7 @@ class Character:
     package: str
     members: tuple[str, ...]
     """Paths in the package (a pk3 member after "!")."""
-    source: Literal["g3d", "md3", "b3d"]
+    source: Literal["g3d", "md3", "b3d", "md2"]
     frame: str
     template: Template
     up: str
@@ -78,6 +82,13 @@ def _player(name: str, skin: str) -> Character:
     )
     frame = "LEGS_IDLE / TORSO_STAND (animation.cfg), head 0"
     return Character(name, OPENARENA.name, members, "md3", frame, "biped", "+Z", "obj")
+
+
+def _ufo(name: str, folder: str, body: str, textures: tuple[str, str]) -> Character:
+    files = (f"{body}.md2", f"{body}.anm", f"{body}.tag", "head01.md2", *textures)
+    members = tuple(f"{_UFO_MODELS}/{folder}/{f}" for f in files)
+    frame = "stand0 (.anm), head 0 on tag_head"
+    return Character(name, UFOAI.name, members, "md2", frame, "biped", "+Z", "ply")
 
 
 CHARACTERS: tuple[Character, ...] = (
@@ -105,6 +116,10 @@ CHARACTERS: tuple[Character, ...] = (
     _unit("princess", "persian", "princess", "princess_standing", "biped", "obj"),
     _unit("gladiator", "romans", "gladiator", "g_stand", "biped"),
     _unit("roman_general", "romans", "general", "general_idle1", "biped"),
+    _ufo("ufo_soldier", "soldiers/female", "body", ("body.png", "head01a.png")),
+    _ufo("taman", "aliens/taman", "body01", ("body01a.png", "head01.png")),
+    _ufo("ortnok", "aliens/ortnok", "body01", ("body01a.png", "head01.png")),
+    _ufo("shevaar", "aliens/shevaar", "body01", ("body01a.jpg", "head01.jpg")),
     # Quadrupeds
     _unit("bull", "indian", "bull", "bull_standing", "quadruped"),
     _unit("sheep", "persian", "sheep", "sheep_standing", "quadruped"),

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
-from . import CHARACTERS, Character, b3d, g3d, manifest, md3
+from . import CHARACTERS, PACKAGES, Character, b3d, g3d, manifest, md2, md3
 
 
 @dataclass(frozen=True)
@@ -67,10 +67,7 @@ def _md3_parts(source: Path, character: Character) -> list[Part]:
     for file, surface in md3.player(lower, upper, head, cfg.decode("latin-1")):
         image = None
         if surface.name in textures:
-            try:
-                image = _member(source, character, f"{archive}!{textures[surface.name]}")
-            except KeyError:  # the skin names an image the package does not hold
-                image = None
+            image = _optional(source, character, f"{archive}!{textures[surface.name]}")
         parts.append(
             Part(f"{file}_{surface.name}", surface.vertices, surface.uv, surface.faces, image)
         )
@@ -82,7 +79,27 @@ def _b3d_parts(source: Path, character: Character) -> list[Part]:
     return [Part(m.name, m.vertices, m.uv, m.faces, texture) for m in b3d.read(model)]
 
 
-READERS = {"g3d": _g3d_parts, "md3": _md3_parts, "b3d": _b3d_parts}
+def _optional(source: Path, character: Character, member: str) -> bytes | None:
+    try:
+        return _member(source, character, member)
+    except KeyError:  # an image the package does not hold
+        return None
+
+
+def _md2_parts(source: Path, character: Character) -> list[Part]:
+    body, anm, tags, head = (_member(source, character, m) for m in character.members[:4])
+    body_image, head_image = (_optional(source, character, m) for m in character.members[4:])
+    frame = md2.first_frame(anm.decode("latin-1"), "stand0")
+    origin, axes = md2.tag(tags, "tag_head", frame)
+    vertices, uv, faces = md2.read(body, frame)
+    head_vertices, head_uv, head_faces = md2.read(head, 0)
+    return [
+        Part("body", vertices, uv, faces, body_image),
+        Part("head", origin + head_vertices @ axes, head_uv, head_faces, head_image),
+    ]
+
+
+READERS = {"g3d": _g3d_parts, "md3": _md3_parts, "b3d": _b3d_parts, "md2": _md2_parts}
 
 
 def _png(image: bytes, path: Path) -> None:
@@ -170,11 +187,16 @@ def members(package: str) -> list[str]:
 
 
 def main(argv: list[str]) -> None:
+    if argv == ["--packages"]:
+        print("\n".join(f"{p.name} {p.version} {p.sha256}" for p in PACKAGES))
+        return
     if len(argv) == 2 and argv[0] == "--members":
         print("\n".join(members(argv[1])))
         return
     if len(argv) != 2:
-        sys.exit("usage: python -m sdstylize.corpus.build SOURCE OUT | --members PACKAGE")
+        sys.exit(
+            "usage: python -m sdstylize.corpus.build SOURCE OUT | --members PACKAGE | --packages"
+        )
     source, out = map(Path, argv)
     out.mkdir(parents=True, exist_ok=True)
     for character in CHARACTERS:
