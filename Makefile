@@ -1,7 +1,7 @@
 # SD Stylize. `make demo` and `make test` do the whole set-up first (see README.md).
 PY := .venv/bin/python
 
-.PHONY: setup demo test test-core test-python bench lint format clean
+.PHONY: setup demo test test-core test-python bench corpus lint format clean
 
 setup:
 	@bash scripts/setup/setup.sh
@@ -21,6 +21,11 @@ bench: setup
 	$(PY) bench/run.py
 	$(PY) bench/proxy.py
 	$(PY) bench/embedding_accuracy.py --out bench/embedding.md
+	$(PY) bench/corpus.py
+
+# The real game characters of build/samples/corpus: README table and docs/images/corpus.png.
+corpus: setup
+	$(PY) bench/corpus.py
 
 lint:
 	$(PY) -m ruff check scripts tests bench

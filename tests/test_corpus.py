@@ -27,11 +27,15 @@ def runs() -> dict[str, quality.Run]:
     }
 
 
-def loaded(character: corpus.Character) -> pymeshlab.Mesh:
+def loaded(character: corpus.Character) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The file's vertices and faces as pymeshlab reads them, and whether it has texture
+    coordinates (copies: a Mesh is a view into its living MeshSet)."""
     meshes = pymeshlab.MeshSet()
     with quarantine(meshes):
         meshes.load_new_mesh(str(corpus.folder() / character.file))
-    return meshes.current_mesh()
+    mesh = meshes.current_mesh()
+    textured = mesh.has_vertex_tex_coord() or mesh.has_wedge_tex_coord()
+    return mesh.vertex_matrix().copy(), mesh.face_matrix().copy(), textured
 
 
 def test_the_corpus_has_what_issue_9_asks_for():
@@ -40,19 +44,18 @@ def test_the_corpus_has_what_issue_9_asks_for():
     assert templates.count("biped") >= 8 and templates.count("quadruped") >= 8
     seams = parts = low_poly = textured = 0
     for character in corpus.CHARACTERS:
-        mesh = loaded(character)
-        vertices, faces = mesh.vertex_matrix(), mesh.face_matrix()
+        vertices, faces, has_uv = loaded(character)
         seams += len(quality.coincident_pairs(vertices)) > 0
         parts += quality.welded_parts(vertices, faces).max() > 0
         low_poly += 100 <= len(vertices) <= 2000
-        textured += mesh.has_vertex_tex_coord() or mesh.has_wedge_tex_coord()
+        textured += has_uv
     assert min(seams, parts, low_poly, textured) >= 5, (seams, parts, low_poly, textured)
 
 
 def test_the_files_are_as_the_games_store_them():
     """Nothing welded: a B3D box figure keeps a vertex per corner of each side."""
     (player,) = (c for c in corpus.CHARACTERS if c.name == "minetest_player")
-    vertices = loaded(player).vertex_matrix()
+    vertices = loaded(player)[0]
     assert len(vertices) == 168 and len(np.unique(vertices, axis=0)) < len(vertices) / 2
 
 
