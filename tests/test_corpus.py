@@ -52,8 +52,16 @@ def test_the_corpus_has_what_issue_9_asks_for():
     assert min(seams, parts, low_poly, textured) >= 5, (seams, parts, low_poly, textured)
 
 
-def test_the_files_are_as_the_games_store_them():
-    """Nothing welded: a B3D box figure keeps a vertex per corner of each side."""
+@pytest.mark.parametrize("character", corpus.CHARACTERS, ids=lambda c: c.name)
+def test_pymeshlab_reads_each_file_as_it_was_written(character: corpus.Character):
+    """Nothing welded or dropped on the way: every vertex and face the game stores."""
+    vertices, faces, has_uv = loaded(character)
+    size = corpus.written(character.name)
+    assert (len(vertices), len(faces)) == (size["vertices"], size["faces"])
+    assert has_uv
+
+
+def test_a_box_figure_keeps_a_vertex_per_corner_of_each_side():
     (player,) = (c for c in corpus.CHARACTERS if c.name == "minetest_player")
     vertices = loaded(player)[0]
     assert len(vertices) == 168 and len(np.unique(vertices, axis=0)) < len(vertices) / 2

@@ -132,11 +132,22 @@ CHARACTERS: tuple[Character, ...] = (
 )
 
 
-def manifest(characters: tuple[Character, ...] = CHARACTERS) -> str:
-    """The manifest.json of the corpus folder: packages (with versions) and characters."""
+def manifest(sizes: dict[str, dict[str, int]]) -> str:
+    """The manifest.json of the corpus folder: packages (with versions) and characters, with
+    the vertices, faces and parts each file was written with (`sizes`, by name)."""
     versions = {p.name: p.version for p in PACKAGES}
-    rows = [asdict(c) | {"file": c.file, "version": versions[c.package]} for c in characters]
+    rows = [
+        asdict(c) | {"file": c.file, "version": versions[c.package]} | sizes[c.name]
+        for c in CHARACTERS
+    ]
     return json.dumps({"packages": [asdict(p) for p in PACKAGES], "characters": rows}, indent=1)
+
+
+def written(name: str) -> dict[str, int]:
+    """The vertices, faces and parts the corpus file of character `name` was written with."""
+    rows = json.loads((folder() / "manifest.json").read_text())["characters"]
+    (row,) = (r for r in rows if r["name"] == name)
+    return {k: row[k] for k in ("vertices", "faces", "parts")}
 
 
 def folder() -> Path:

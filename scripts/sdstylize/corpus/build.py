@@ -149,7 +149,7 @@ def write_obj(parts: list[Part], path: Path, textures: list[str | None]) -> None
     path.write_text("\n".join(lines) + "\n")
 
 
-def convert(source: Path, out: Path, character: Character) -> Path:
+def convert(source: Path, out: Path, character: Character) -> dict[str, int]:
     parts = READERS[character.source](source, character)
     if character.format == "ply":  # one texture a file: the first part's that has one
         first = next((p.texture for p in parts if p.texture is not None), None)
@@ -170,7 +170,11 @@ def convert(source: Path, out: Path, character: Character) -> Path:
         write_ply(parts, path, next((t for t in textures if t), None))
     else:
         write_obj(parts, path, textures)
-    return path
+    return {
+        "vertices": sum(len(p.vertices) for p in parts),
+        "faces": sum(len(p.faces) for p in parts),
+        "parts": len(parts),
+    }
 
 
 def members(package: str) -> list[str]:
@@ -199,9 +203,8 @@ def main(argv: list[str]) -> None:
         )
     source, out = map(Path, argv)
     out.mkdir(parents=True, exist_ok=True)
-    for character in CHARACTERS:
-        convert(source, out, character)
-    (out / "manifest.json").write_text(manifest() + "\n")
+    sizes = {character.name: convert(source, out, character) for character in CHARACTERS}
+    (out / "manifest.json").write_text(manifest(sizes) + "\n")
 
 
 if __name__ == "__main__":
