@@ -13,9 +13,7 @@ source "$here/apt_private.sh"
 cache=${SDSTYLIZE_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/sdstylize}
 out="$cache/corpus"
 python=${PYTHON:-python3}
-# "package version sha256" lines, from the corpus's own table (scripts/sdstylize/corpus).
 corpus() { PYTHONPATH="$here/.." "$python" -m sdstylize.corpus.build "$@"; }
-mapfile -t packages < <(corpus --packages)
 # The converter's version: a changed reader or writer rebuilds the folder.
 stamp=$(cat "$here"/../sdstylize/corpus/*.py | sha256sum | awk '{print $1}')
 
@@ -24,6 +22,8 @@ if [[ -f "$out/.complete" && "$(cat "$out/.complete")" == "$stamp" ]]; then
   exit 0
 fi
 mkdir -p "$cache/debs"
+# "package version sha256" lines, from the corpus's own table (scripts/sdstylize/corpus).
+mapfile -t packages < <(corpus --packages)
 
 private=""
 for entry in "${packages[@]}"; do
