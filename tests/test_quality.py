@@ -210,3 +210,16 @@ def test_the_pruned_surface_gap_is_the_least_distance_to_every_triangle():
     corners = triangles.reshape(-1, 3)
     brute = quality.point_triangle_distances(points, triangles).min()
     assert quality.surface_gap(points, corners, triangles) == pytest.approx(brute, rel=1e-12)
+
+
+def test_run_measures_the_filter_on_a_file_as_it_comes(characters):
+    """The whole path on the procedural biped (one closed part, no seams), which the filter
+    stylizes cleanly: the skeleton it saved is read back and the result reads as SD."""
+    result = quality.run(characters / "hero.ply", expected_template="biped", up="+Y")
+    assert result.error is None and result.skeleton.template == "biped"
+    q = result.quality
+    assert q.parts == 1 and q.seam_gap == 0.0 and q.part_drift == 0.0
+    assert q.folds == quality.inverted_faces(result.before, result.after, result.faces)
+    assert (
+        q.head_share_ratio > 1.0 and q.head_proportion == result.report["measured_head_proportion"]
+    )
