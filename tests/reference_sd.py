@@ -637,8 +637,10 @@ def target_skeleton(
 ) -> TargetSkeleton:
     """Eq. 1 and the group scales: J' with root fixed, J'[b_j] = J'[a_j] + k_j d_j."""
     s = chain_sums(skeleton)
+    # head_proportion 0: 2.5, or the input's own / 2 when that is lower, at least 1.2.
+    rho_h = head_proportion or max(1.2, min(2.5, (s.head + s.body + s.feet) / s.head / 2.0))
     rho_bf = body_to_feet_proportion or s.body / s.feet
-    feet = (head_proportion - 1) * s.head / (1 + rho_bf)
+    feet = (rho_h - 1) * s.head / (1 + rho_bf)
     body = rho_bf * feet
     target_width = body_width_proportion * s.head
     scale = {"B": body / s.body, "T": body / s.body, "F": feet / s.feet, "A": feet / s.feet}
@@ -653,7 +655,8 @@ def target_skeleton(
         ]
     )
     k = target / lengths
-    r = np.where(skeleton.labels == "H", 1.0, target_width / width)
+    # Across at most twice as much as along (R_j <= 2 k_j): bent parts fold otherwise.
+    r = np.where(skeleton.labels == "H", 1.0, np.minimum(target_width / width, 2.0 * k))
     return TargetSkeleton(skeleton.with_joints(skeleton.pose(k)), k, r, width, target_width)
 
 
@@ -806,7 +809,7 @@ def signature_targets(binding: Binding, deform: Deformation, enlarge: float) -> 
 class Parameters:
     """The filter's parameters (defaults as the filter's)."""
 
-    head_proportion: float = 2.5
+    head_proportion: float = 0.0
     body_to_feet_proportion: float = 0.0
     body_width_proportion: float = 0.8
     stretch_factor: float = 0.0

@@ -124,7 +124,7 @@ def test_parameters_are_typed_and_converted_to_the_filters_keywords() -> None:
     assert set(p.float_names()) <= set(kwargs) and "stretch_factor" in p.float_names()
     assert "template" not in p.float_names()  # an enum: not swept
     assert "in [1.5, 5]" in Parameters.help("head_proportion")
-    assert Parameters.help("head_proportion").endswith("(default 2.5)")
+    assert Parameters.help("head_proportion").endswith("(default 0)")
 
 
 def test_no_skeleton_file_means_the_automatic_skeleton(hero: Path) -> None:

@@ -13,6 +13,7 @@ add_library(sdstylize_core STATIC
   src/laplacian.cpp
   src/measure.cpp
   src/mesh_diagnosis.cpp
+  src/parts.cpp
   src/rig.cpp
   src/skeleton.cpp
   src/sparse_cholesky.cpp

@@ -118,9 +118,11 @@ RichParameterList FilterSDStylizationPlugin::initParameterList(const QAction*, c
   const sds::TermWeights w;
   RichParameterList list;
   list.addParam(*ranged_float(
-      "head_proportion", p.head, 1.5, 5.0, "Head proportion (height / head)",
+      "head_proportion", p.head, 0.0, 5.0, "Head proportion (height / head)",
       "rho_H: the character's height divided by its head length, in [1.5, 5]. Lower gives a "
-      "bigger head: 2 to 3 is classic SD, 1.5 extreme (an adult is about 7)."));
+      "bigger head: 2 to 3 is classic SD, 1.5 extreme (an adult is about 7). 0 (the default): "
+      "an SD head on any character, 2.5, or the character's own proportion divided by 2 when "
+      "it is already near 2.5 (long-snouted animals, big-headed cartoons)."));
   list.addParam(*ranged_float(
       "body_to_feet_proportion", p.body_to_feet, 0.0, 5.0, "Body-to-feet proportion",
       "rho_BF: body (torso and neck) length divided by leg length, in [0.3, 5]. Higher gives a "
@@ -364,6 +366,9 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       {"body_to_feet_proportion", a.body_to_feet()},
       {"body_width_proportion", a.body_width_ratio()},
       {"input_head_proportion", r.input_proportions.head()},
+      // An explicit head_proportion at or above the input's own: the head does not grow.
+      {"head_proportion_looser_than_input",
+       p.proportions.head != 0.0 && p.proportions.head >= r.input_proportions.head()},
       {"input_body_to_feet_proportion", r.input_proportions.body_to_feet()},
       {"input_body_width_proportion", r.input_proportions.body_width_ratio()},
       {"measured_head_proportion", r.measured_output.head()},
@@ -397,6 +402,7 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
        embedded ? static_cast<int>(kAxes.indexOf(QString::fromStdString(embedded->up))) : 0},
       // The problems worked around, as numbers (pymeshlab drops strings from the dict).
       {"welded_vertices", welded->merged_vertices},  // seam copies merged (one per position)
+      {"attached_parts", stylizer.attached_part_count()},
       {"connected_components", d.component_count},
       {"non_manifold_edges", d.non_manifold_edge_count},
       {"boundary_edges", d.boundary_edge_count},

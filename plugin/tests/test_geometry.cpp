@@ -289,3 +289,37 @@ TEST(WeldVertices, MergesMarksAndImportanceOverCopies) {
     EXPECT_EQ(q[i], i == w.welded_of[9] ? 0.0 : 1.0);
   }
 }
+
+TEST(TriangleBVH, NearestPointAgreesWithBruteForce) {
+  const test::Mesh m = test::icosphere(2);
+  const TriangleBVH bvh(m.V, m.F);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(-1.5, 1.5);
+  for (int s = 0; s < 200; ++s) {
+    const Eigen::Vector3d p(unit(rng), unit(rng), unit(rng));
+    // Only the faces of the upper half count.
+    auto upper = [&](int f) { return m.V(m.F(f, 0), 1) > 0; };
+    const TriangleBVH::Nearest n = bvh.nearest(p, upper);
+    double best = std::numeric_limits<double>::infinity();
+    for (int f = 0; f < m.F.rows(); ++f) {
+      if (!upper(f)) continue;
+      // Brute force over a fine barycentric grid, and the corners and edges exactly.
+      for (int i = 0; i <= 40; ++i)
+        for (int j = 0; i + j <= 40; ++j) {
+          const double u = i / 40.0, v = j / 40.0;
+          const Eigen::Vector3d q = (1 - u - v) * Eigen::Vector3d(m.V.row(m.F(f, 0))) +
+                                    u * Eigen::Vector3d(m.V.row(m.F(f, 1))) +
+                                    v * Eigen::Vector3d(m.V.row(m.F(f, 2)));
+          best = std::min(best, (q - p).norm());
+        }
+    }
+    ASSERT_GE(n.face, 0);
+    EXPECT_TRUE(upper(n.face));
+    EXPECT_LE(n.distance, best + 1e-12);
+    EXPECT_GE(n.distance, best - 2e-3);  // the grid's resolution
+    const Eigen::Vector3d q = n.barycentric[0] * Eigen::Vector3d(m.V.row(m.F(n.face, 0))) +
+                              n.barycentric[1] * Eigen::Vector3d(m.V.row(m.F(n.face, 1))) +
+                              n.barycentric[2] * Eigen::Vector3d(m.V.row(m.F(n.face, 2)));
+    EXPECT_NEAR((q - p).norm(), n.distance, 1e-12);
+  }
+}

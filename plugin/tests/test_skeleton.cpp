@@ -122,10 +122,28 @@ TEST(TargetSkeleton, MeetsEquationOneExactly) {
           if (tl.bones[j].mirror >= 0) {
             EXPECT_NEAR(t.skeleton.length(j), t.skeleton.length(tl.bones[j].mirror), 1e-12);
           }
-          EXPECT_DOUBLE_EQ(t.width_scale[j], j == tl.head_bone ? 1.0 : p.body_width / width);
+          // R_j = delta_WB L_H / W, at most kMaxWidthToLength times the bone's own k_j.
+          const double across =
+              std::min(p.body_width / width, kMaxWidthToLength * t.length_scale[j]);
+          EXPECT_DOUBLE_EQ(t.width_scale[j], j == tl.head_bone ? 1.0 : across);
         }
         EXPECT_EQ(t.skeleton.joints.row(0), s.joints.row(0));  // the root stays
       }
+}
+
+TEST(TargetSkeleton, TheSdHeadGrowsEveryHead) {
+  // Long heads: the classic 2.5 where it makes the head 2 times bigger relative to the
+  // height, the input's own / 2 where the input is already near 2.5, never below 1.2.
+  EXPECT_DOUBLE_EQ(sd_head_proportion(7.0), 2.5);
+  EXPECT_DOUBLE_EQ(sd_head_proportion(5.0), 2.5);
+  EXPECT_DOUBLE_EQ(sd_head_proportion(3.6), 1.8);
+  EXPECT_DOUBLE_EQ(sd_head_proportion(2.0), 1.2);
+  const Skeleton s = test::biped_skeleton();
+  const double input = skeleton_proportions(s, 0.3).head();
+  const TargetSkeleton t = target_skeleton(s, {0.0, 0.0, 0.8}, 0.3);
+  EXPECT_DOUBLE_EQ(t.head_proportion, sd_head_proportion(input));
+  EXPECT_NEAR(t.proportions.head(), sd_head_proportion(input), 1e-12);
+  EXPECT_LE(t.proportions.head(), input / kSdHeadGrowth + 1e-12);
 }
 
 TEST(TargetSkeleton, ChildrenFollowTheirParents) {

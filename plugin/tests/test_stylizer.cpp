@@ -105,3 +105,66 @@ TEST(Stylizer, RefusesBadParameters) {
   EXPECT_THROW(ok.stylize({{2.0, 0.0, 0.5}, 0.0, 11.0}), Error);
   EXPECT_THROW(ok.stylize({{9.0, 0.0, 0.5}, 0.0, 0.0}), Error);
 }
+
+TEST(AttachedParts, FollowTheAffineDeformationOfTheBodyUnderThem) {
+  // A ball (the body) and a small ball touching it (an eye): under any affine map of the body
+  // the eye moves with exactly that map.
+  const test::Mesh body = test::icosphere(2, 1.0);
+  const test::Mesh eye = test::icosphere(1, 0.2, Eigen::Vector3d(0, 0, 1.15));
+  Vertices V(body.V.rows() + eye.V.rows(), 3);
+  V << body.V, eye.V;
+  Faces F(body.F.rows() + eye.F.rows(), 3);
+  F << body.F, eye.F.array() + static_cast<int>(body.V.rows());
+  int count = 0;
+  const Eigen::VectorXi component = vertex_components(static_cast<int>(V.rows()), F, &count);
+  ASSERT_EQ(count, 2);
+  Skeleton elsewhere = test::biped_skeleton();  // no bone through the eye
+  elsewhere.joints.col(0).array() += 10.0;
+  const std::vector<AttachedPart> parts = find_attached_parts(V, F, component, count, elsewhere);
+  ASSERT_EQ(parts.size(), 1u);
+  EXPECT_EQ(parts[0].vertices.size(), static_cast<size_t>(eye.V.rows()));
+  const Eigen::Vector3d shift(0.3, -0.2, 0.1);
+  auto moved = [&](const Eigen::Matrix3d& map) {
+    Eigen::MatrixXd X = (V * map.transpose()).rowwise() + shift.transpose();
+    Eigen::MatrixXd solved = X;
+    solved.bottomRows(eye.V.rows()).setZero();  // wherever the solve left the eye
+    attach_parts(parts, V, F, solved);
+    EXPECT_TRUE(solved.topRows(body.V.rows()) == X.topRows(body.V.rows()));
+    return std::pair{X, solved};
+  };
+  // A rotation and uniform scale of the body: the eye follows it exactly.
+  const Eigen::Matrix3d similarity =
+      0.6 * Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const auto [X, solved] = moved(similarity);
+  EXPECT_LT((solved - X).cwiseAbs().maxCoeff(), 1e-9);
+  // Squashed and sheared: the eye moves with the surface under it (its thickness across that
+  // nearly flat patch is the similarity's), and stays an unfolded ball on it.
+  Eigen::Matrix3d squash;
+  squash << 0.7, 0.1, 0.0, 0.0, 0.5, 0.0, 0.0, 0.2, 1.3;
+  const auto [Y, attached] = moved(squash);
+  const Eigen::RowVector3d centre = attached.bottomRows(eye.V.rows()).colwise().mean();
+  const Eigen::RowVector3d expected = Y.bottomRows(eye.V.rows()).colwise().mean();
+  EXPECT_LT((centre - expected).norm(), 0.15);  // the ball's radius is 0.2, its centre 0.15 out
+  const Vertices after = attached;
+  EXPECT_EQ(count_inverted_faces(V, after, F), 0);
+}
+
+TEST(AttachedParts, LimbsAndFarPartsAreNotParts) {
+  // A part holding a bone (a limb modelled apart) and a part too far from the body stay with
+  // the energy.
+  const Skeleton s = test::biped_skeleton();
+  const int forearm = s.layout->bone_index("l_forearm");
+  const Eigen::Vector3d mid = 0.5 * (s.a(forearm) + s.b(forearm));
+  // The limb's ball touches the body's (centred on the elbow), around the forearm's middle.
+  const test::Mesh body = test::icosphere(2, 0.5 * s.length(forearm), s.a(forearm));
+  const test::Mesh limb = test::icosphere(1, 0.05, mid);
+  const test::Mesh far = test::icosphere(1, 0.05, s.a(forearm) + Eigen::Vector3d(0, 0, 2.0));
+  Vertices V(body.V.rows() + limb.V.rows() + far.V.rows(), 3);
+  V << body.V, limb.V, far.V;
+  Faces F(body.F.rows() + limb.F.rows() + far.F.rows(), 3);
+  F << body.F, limb.F.array() + static_cast<int>(body.V.rows()),
+      far.F.array() + static_cast<int>(body.V.rows() + limb.V.rows());
+  int count = 0;
+  const Eigen::VectorXi component = vertex_components(static_cast<int>(V.rows()), F, &count);
+  EXPECT_TRUE(find_attached_parts(V, F, component, count, s).empty());
+}

@@ -42,7 +42,9 @@ class Parameters:
     """
 
     head_proportion: float = _help(
-        2.5, "rho_H: height / head length, in [1.5, 5]; lower gives a bigger head (2-3 is SD)"
+        0.0,
+        "rho_H: height / head length, in [1.5, 5]; lower gives a bigger head (2-3 is SD); 0: an "
+        "SD head on any character (2.5, or its own proportion / 2 when already near 2.5)",
     )
     body_to_feet_proportion: float = _help(
         0.0, "rho_BF: body / leg length, in [0.3, 5], or 0 to keep the input's own ratio"

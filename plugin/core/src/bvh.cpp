@@ -27,6 +27,45 @@ bool segment_meets_box(const Eigen::Vector3d& p, const Eigen::Vector3d& d,
   return true;
 }
 
+/// Barycentric coordinates of the point of triangle (a, a + e1, a + e2) nearest to p, by the
+/// Voronoi regions of its corners and edges (Ericson, Real-Time Collision Detection, 5.1.5).
+Eigen::Vector3d nearest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                    const Eigen::Vector3d& e1, const Eigen::Vector3d& e2) {
+  const Eigen::Vector3d ap = p - a;
+  const double d1 = e1.dot(ap), d2 = e2.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
+  const Eigen::Vector3d bp = ap - e1;
+  const double d3 = e1.dot(bp), d4 = e2.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    return {1 - v, v, 0};
+  }
+  const Eigen::Vector3d cp = ap - e2;
+  const double d5 = e1.dot(cp), d6 = e2.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    return {1 - w, 0, w};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {0, 1 - w, w};
+  }
+  const double sum = va + vb + vc;
+  if (!(std::abs(sum) > 0)) return {1, 0, 0};  // a degenerate triangle: its first corner
+  const double v = vb / sum, w = vc / sum;
+  return {1 - v - w, v, w};
+}
+
+double box_distance2(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
+                     const Eigen::Vector3d& hi) {
+  return (lo - p).cwiseMax(p - hi).cwiseMax(0.0).squaredNorm();
+}
+
 }  // namespace
 
 TriangleBVH::TriangleBVH(const Vertices& V, const Faces& F) {
@@ -53,6 +92,7 @@ TriangleBVH::TriangleBVH(const Vertices& V, const Faces& F) {
     t.e1 = Eigen::Vector3d(V.row(F(f, 1))) - t.p0;
     t.e2 = Eigen::Vector3d(V.row(F(f, 2))) - t.p0;
     for (int c = 0; c < 3; ++c) t.v[c] = F(f, c);
+    t.face = f;
   }
 }
 
@@ -143,6 +183,41 @@ int TriangleBVH::count_crossings(const Eigen::Vector3d& p, const Eigen::Vector3d
     return false;
   });
   return count;
+}
+
+TriangleBVH::Nearest TriangleBVH::nearest(const Eigen::Vector3d& p,
+                                          const std::function<bool(int)>& accept) const {
+  Nearest best;
+  if (nodes_.empty()) return best;
+  double best2 = std::numeric_limits<double>::infinity();
+  std::vector<int> stack = {0};
+  while (!stack.empty()) {
+    const Node& node = nodes_[stack.back()];
+    stack.pop_back();
+    if (box_distance2(p, node.lo, node.hi) >= best2) continue;
+    if (node.count == 0) {
+      // The nearer child last, so that it is visited first.
+      const int a = node.first, b = node.first + 1;
+      const bool a_nearer = box_distance2(p, nodes_[a].lo, nodes_[a].hi) <
+                            box_distance2(p, nodes_[b].lo, nodes_[b].hi);
+      stack.push_back(a_nearer ? b : a);
+      stack.push_back(a_nearer ? a : b);
+      continue;
+    }
+    for (int s = node.first; s < node.first + node.count; ++s) {
+      const Triangle& t = triangles_[s];
+      if (!accept(t.face)) continue;
+      const Eigen::Vector3d bc = nearest_on_triangle(p, t.p0, t.e1, t.e2);
+      const double d2 = (t.p0 + bc[1] * t.e1 + bc[2] * t.e2 - p).squaredNorm();
+      if (d2 < best2) {
+        best2 = d2;
+        best.face = t.face;
+        best.barycentric = bc;
+      }
+    }
+  }
+  best.distance = std::sqrt(best2);
+  return best;
 }
 
 }  // namespace sds

@@ -4,6 +4,7 @@
 #include "sdstylize/bvh.h"
 #include "sdstylize/energy_solve.h"
 #include "sdstylize/laplacian.h"
+#include "sdstylize/parts.h"
 
 #include <Eigen/SparseCholesky>
 
@@ -138,12 +139,17 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   Eigen::VectorXd part_area = Eigen::VectorXd::Zero(std::max(1, diagnosis_.component_count));
   for (int i = 0; i < n; ++i)
     if (diagnosis_.vertex_component[i] >= 0) part_area[diagnosis_.vertex_component[i]] += area[i];
+  // Parts that sit on the body follow the surface under them (attach_parts, after the solve).
+  parts_ = find_attached_parts(V, F, diagnosis_.vertex_component, diagnosis_.component_count,
+                               setup_.skeleton);
   std::vector<char> detached(n, 0);
+  for (const AttachedPart& part : parts_)
+    for (int i : part.vertices) detached[i] = 1;
   for (int i = 0; i < n; ++i) {
     const int c = diagnosis_.vertex_component[i];
     const bool small =
         c >= 0 && diagnosis_.component_count > 1 && part_area[c] < kSmallPart * part_area.sum();
-    detached[i] = visibility.detached[i] || small;
+    detached[i] = detached[i] || visibility.detached[i] || small;
     if (detached[i]) setup_.smoothing_weight[i] = 0;
   }
   const TermWeights& w = setup_.weights;
@@ -207,6 +213,14 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   r.input_proportions = skeleton_proportions(setup_.skeleton, body_width_);
   const PosedBones pose = pose_bones(rig_, r.target, marks_, p.stretch);
   r.posed = pose.skeleton;
+  if (p.proportions.head != 0.0 && p.proportions.head >= r.input_proportions.head()) {
+    std::ostringstream s;
+    s.precision(3);
+    s << "head_proportion " << p.proportions.head << " is looser than the character's own "
+      << r.input_proportions.head()
+      << ": the head does not grow; set a lower one, or 0 for an SD head on any character";
+    r.warnings.push_back(s.str());
+  }
   if (marked_count_ == 0 && (p.stretch > 0 || p.enlarge > 0))
     r.warnings.push_back(
         "stretch_factor / enlarge_factor have no effect: no faces are selected "
@@ -240,6 +254,7 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   symmetric_product(A_, X, AX);
   r.relative_residual = (AX - b).norm() / std::max(b.norm(), 1e-300);
   r.repaired_faces = repair_folds(X, b);
+  attach_parts(parts_, setup_.V, setup_.F, X);
   r.V = X;
   r.times = times_;
   r.times.solve = clock.lap();

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "sdstylize/target_skeleton.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -23,11 +24,16 @@ double symmetric_length(const Skeleton& s, int bone) {
 }  // namespace
 
 void check_proportions(const Proportions& p) {
-  check_range("head_proportion", p.head, 1.5, 5.0);
+  if (p.head != 0.0)
+    check_range("head_proportion", p.head, 1.5, 5.0, " (or 0 for an SD head on any character)");
   if (p.body_to_feet != 0.0)
     check_range("body_to_feet_proportion", p.body_to_feet, 0.3, 5.0,
                 " (or 0 to keep the input's own ratio)");
   check_range("body_width_proportion", p.body_width, 0.2, 1.0);
+}
+
+double sd_head_proportion(double input_head_proportion) {
+  return std::max(kSdHeadFloor, std::min(kSdHeadProportion, input_head_proportion / kSdHeadGrowth));
 }
 
 SkeletonProportions skeleton_proportions(const Skeleton& s, double body_width) {
@@ -62,8 +68,9 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
   if (!(body_width > 0)) throw Error("the body has no width (no vertex is bound to the torso)");
 
   // Eq. 1 solved for the target sums.
+  const double rho_h = p.head == 0.0 ? sd_head_proportion(in.head()) : p.head;
   const double rho_bf = p.body_to_feet == 0.0 ? in.body_to_feet() : p.body_to_feet;
-  const double feet_target = (p.head - 1.0) * in.head_length / (1.0 + rho_bf);
+  const double feet_target = (rho_h - 1.0) * in.head_length / (1.0 + rho_bf);
   const double body_target = rho_bf * feet_target;
   const double width_target = p.body_width * in.head_length;
 
@@ -72,6 +79,7 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
   const double width_scale = width_target / in.body_width;
 
   TargetSkeleton out;
+  out.head_proportion = rho_h;
   out.skeleton.layout = s.layout;
   out.skeleton.joints = s.joints;
   out.length_scale.resize(t.bone_count());
@@ -90,7 +98,8 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
     const double target_length =
         j == t.head_bone ? s.length(j) : group_scale * symmetric_length(s, j);
     out.length_scale[j] = target_length / s.length(j);
-    out.width_scale[j] = j == t.head_bone ? 1.0 : width_scale;
+    out.width_scale[j] =
+        j == t.head_bone ? 1.0 : std::min(width_scale, kMaxWidthToLength * out.length_scale[j]);
     const BoneSpec& bone = t.bones[j];
     out.skeleton.joints.row(bone.to) =
         out.skeleton.joints.row(bone.from) +

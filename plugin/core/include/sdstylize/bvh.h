@@ -4,6 +4,8 @@
 
 #include "sdstylize/types.h"
 
+#include <functional>
+#include <limits>
 #include <vector>
 
 namespace sds {
@@ -20,6 +22,16 @@ class TriangleBVH {
   /// Number of triangles the segment p -> q crosses (for parity inside/outside tests).
   int count_crossings(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const;
 
+  /// The point nearest to p on the triangles that `accept(face)` takes, `face` a row of the F
+  /// given to the constructor: that face (-1 when none is taken), the point's barycentric
+  /// coordinates on it and its distance to p.
+  struct Nearest {
+    int face = -1;
+    Eigen::Vector3d barycentric = Eigen::Vector3d::Zero();
+    double distance = std::numeric_limits<double>::infinity();
+  };
+  Nearest nearest(const Eigen::Vector3d& p, const std::function<bool(int)>& accept) const;
+
  private:
   struct Node {
     Eigen::Vector3d lo, hi;
@@ -35,6 +47,7 @@ class TriangleBVH {
   struct Triangle {
     Eigen::Vector3d p0, e1, e2;  // corner and edge vectors, for Moller-Trumbore
     int v[3];
+    int face;  // row of the constructor's F
   };
   std::vector<Triangle> triangles_;  // in leaf order
   std::vector<Node> nodes_;

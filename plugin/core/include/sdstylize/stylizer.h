@@ -6,6 +6,7 @@
 #include "sdstylize/energy_terms.h"
 #include "sdstylize/measure.h"
 #include "sdstylize/mesh_diagnosis.h"
+#include "sdstylize/parts.h"
 #include "sdstylize/sparse_cholesky.h"
 
 #include <string>
@@ -106,6 +107,8 @@ class Stylizer {
   int marked_vertex_count() const { return marked_count_; }
   /// Vertices that see no bone (their weights diffuse in from their neighbours).
   int hidden_vertex_count() const { return hidden_count_; }
+  /// Separate parts that follow the body surface under them (eyes, a hat, hair cards...).
+  int attached_part_count() const { return static_cast<int>(parts_.size()); }
   /// Problems with the input that the stylization works around (holes, several parts, ...).
   const std::vector<std::string>& warnings() const { return warnings_; }
   const PhaseTimes& setup_times() const { return times_; }
@@ -127,7 +130,8 @@ class Stylizer {
   SparseMatrix L_, Lt_;     // uniform Laplacian of Eq. 10, and its transpose
   Eigen::VectorXd smooth_;  // per-vertex weight of Eq. 10 (w_s w_i (l / h)^4)
   std::vector<char> slivers_;  // input faces too flat to fold (is_sliver_face)
-  Eigen::VectorXd data_;       // per-vertex weight of the position terms
+  std::vector<AttachedPart> parts_;
+  Eigen::VectorXd data_;  // per-vertex weight of the position terms
   SparseMatrix A_;
   bool iterative_ = false;
   SparseCholesky solver_;  // direct: A's factorization

@@ -6,20 +6,30 @@
 
 namespace sds {
 
-/// The user's SD proportions (Sec. 3). Ranges: head in [1.5, 5]; body_to_feet in [0.3, 5] or 0
-/// to keep the input's own ratio; body_width in [0.2, 1] (the paper says [0.3, 1] but its own
-/// Fig. 8 uses 0.2). Defaults are our pick: 2.5 is classic SD; with the body width measured on
-/// the mesh (target_skeleton), 0.8 makes the body a little narrower than the head, chubby for
-/// its shortened length (0.55, the paper's pairing for 2.5 by shoulder bones, keeps the input's
-/// slimness).
+/// The user's SD proportions (Sec. 3). Ranges: head in [1.5, 5], or 0 for the SD head of
+/// sd_head_proportion; body_to_feet in [0.3, 5] or 0 to keep the input's own ratio; body_width in
+/// [0.2, 1] (the paper says [0.3, 1] but its own Fig. 8 uses 0.2). Defaults are our pick: with
+/// the body width measured on the mesh (target_skeleton), 0.8 makes the body a little narrower
+/// than the head, chubby for its shortened length (0.55, the paper's pairing for 2.5 by shoulder
+/// bones, keeps the input's slimness).
 struct Proportions {
-  double head = 2.5;          // rho_H: character height / head length
+  double head = 0.0;          // rho_H: character height / head length (0: sd_head_proportion)
   double body_to_feet = 0.0;  // rho_BF: body length / feet (leg) length
   double body_width = 0.8;    // delta_WB: body (torso) width / head length
 };
 
 /// Throws Error naming the parameter (by its filter keyword) and its range.
 void check_proportions(const Proportions& p);
+
+/// The SD head of head_proportion 0, for every character: the classic kSdHeadProportion where
+/// that makes the head at least kSdHeadGrowth times bigger relative to the height, otherwise the
+/// input's own proportion divided by kSdHeadGrowth, never below kSdHeadFloor. A fixed 2.5 would
+/// leave the head of a long-snouted animal as it is (the snout makes its head bone long: the
+/// CGAL elephant's skeleton is 2.6 heads tall, a pig's 2.3) or shrink a big-headed cartoon's.
+constexpr double kSdHeadProportion = 2.5;
+constexpr double kSdHeadGrowth = 2.0;
+constexpr double kSdHeadFloor = 1.2;
+double sd_head_proportion(double input_head_proportion);
 
 /// The lengths Eq. 1 relates. Left/right pairs use their mean length (Sec. 3.1 symmetrization)
 /// and a height-related pair counts once, as one leg of the height chain.
@@ -42,6 +52,7 @@ struct TargetSkeleton {
   Eigen::VectorXd length_scale;  // k_j = L(b'_j) / L(b_j)
   Eigen::VectorXd width_scale;   // R_j: body width scale for every bone but the head (1)
   SkeletonProportions proportions;
+  double head_proportion = 0;  // the rho_H solved for: the requested one, or the SD head's
 };
 
 /// Solves Eq. 1 for the target bone lengths. The head bone keeps its length; each label group
@@ -55,7 +66,14 @@ struct TargetSkeleton {
 /// mesh), and a clavicle placed 3% off moves it by a third. `body_width` is the torso's width
 /// measured on the mesh (measure_proportions); R = delta_WB L_H / body_width scales every bone
 /// but the head across, and the shoulder and hip bones along.
+///
+/// A bone's part may become at most kMaxWidthToLength times wider, relative to its input, than
+/// it becomes long: R_j <= kMaxWidthToLength k_j. Where a bent limb or spine shrinks along far
+/// more than across (k = 0.1, R = 0.5 at rho_H 1.5), its inner side has too little length left
+/// for its width and folds over itself (the elephant's knees and elbows at its SD head, the
+/// camel's at rho_H 1.5: 597 folded faces, 67 with the cap).
 TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width);
+constexpr double kMaxWidthToLength = 2.0;
 
 /// The paper's body width: the summed length of the shoulder bones. Also a floor for the
 /// measured width, for meshes whose torso binds few vertices.
