@@ -82,18 +82,9 @@ def select_faces(ms: pymeshlab.MeshSet, selected: np.ndarray) -> None:
     assert ms.current_mesh().selected_face_number() == int(selected.sum())
 
 
-# pymeshlab 2025.7.post1 crashes the process when a MeshSet whose last filter failed is
-# destroyed (PyMeshLab issue #399); such sets are kept for the session.
-_FAILED: list[pymeshlab.MeshSet] = []
-
-
 def apply(ms: pymeshlab.MeshSet, **params) -> dict:
-    """The SD filter on the current mesh, keeping the set alive if it fails."""
-    try:
-        return ms.apply_filter(sdstylize.FILTER, **params)
-    except pymeshlab.PyMeshLabException:
-        _FAILED.append(ms)
-        raise
+    """The SD filter on the current mesh (a set it refuses may be dropped: sdstylize.failsafe)."""
+    return ms.apply_filter(sdstylize.FILTER, **params)
 
 
 def stylize(

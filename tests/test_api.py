@@ -96,13 +96,11 @@ def test_the_filter_refuses_bad_parameters_with_its_message(
     hero: Path, tmp_path: Path, changes: dict[str, object], words: str
 ) -> None:
     # Python does not check the ranges: the filter does (it no longer clamps outside the GUI).
-    before = len(meshio.QUARANTINED)
     with pytest.raises(sdstylize.FilterError) as error:
         sdstylize.stylize(hero, tmp_path / "never.ply", **changes)
     assert words in str(error.value)
     assert not str(error.value).startswith("Failed to apply filter")  # pymeshlab's preamble
     assert not (tmp_path / "never.ply").exists()
-    assert len(meshio.QUARANTINED) == before + 1  # the set the filter raised on is kept
 
 
 def test_parameters_are_typed_and_converted_to_the_filters_keywords() -> None:
@@ -210,7 +208,7 @@ def test_quality_as_importance_needs_quality(hero: Path) -> None:
         sdstylize.stylize(hero, use_quality_as_importance=True)
 
 
-def test_a_filter_refusal_becomes_a_filter_error_and_its_set_is_kept(
+def test_a_filter_refusal_becomes_a_filter_error(
     hero: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     apply_filter = pymeshlab.MeshSet.apply_filter
@@ -223,21 +221,19 @@ def test_a_filter_refusal_becomes_a_filter_error_and_its_set_is_kept(
         )
 
     monkeypatch.setattr(pymeshlab.MeshSet, "apply_filter", refuse)
-    monkeypatch.setattr(meshio, "QUARANTINED", [])
     with pytest.raises(sdstylize.FilterError) as error:
         sdstylize.stylize(hero)
     assert str(error.value) == "SD Stylization: no good"
-    assert len(meshio.QUARANTINED) == 1 and isinstance(meshio.QUARANTINED[0], pymeshlab.MeshSet)
 
 
-def test_the_quarantine_passes_other_errors_on_and_keeps_the_set() -> None:
-    meshes = pymeshlab.MeshSet()
-    with pytest.raises(KeyError), meshio.quarantine(meshes, meshio.MeshIOError):
+def test_refusals_become_the_layers_errors_and_other_errors_go_on() -> None:
+    with (
+        pytest.raises(meshio.MeshIOError, match="no good"),
+        meshio.refusals_as(lambda e: meshio.MeshIOError(meshio.one_line(e))),
+    ):
+        raise pymeshlab.PyMeshLabException("no\ngood")
+    with pytest.raises(KeyError), meshio.refusals_as(meshio.MeshIOError):
         raise KeyError("not pymeshlab's")
-    assert meshio.QUARANTINED[-1] is meshes
-    with meshio.quarantine(pymeshlab.MeshSet(), meshio.MeshIOError):
-        pass  # nothing raised: nothing kept
-    assert meshio.QUARANTINED[-1] is meshes
 
 
 def test_a_process_goes_on_after_many_refusals(hero: Path, tmp_path: Path) -> None:

@@ -11,7 +11,12 @@ from pathlib import Path
 
 import pymeshlab
 
+from . import failsafe
+
 __all__ = ["FILTER", "load", "plugin_path"]
+
+# A refused filter must leave pymeshlab safe for any later call (see sdstylize.failsafe).
+failsafe.install()
 
 FILTER = "apply_coord_sd_stylization"
 _PLUGIN_NAME = "libfilter_sd_stylization.so"

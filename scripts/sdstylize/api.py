@@ -77,7 +77,9 @@ class Result:
                 f"refusing to overwrite the input {path}: choose another output path"
             )
         textures = None if self.source is None else self.source.current_mesh().textures()
-        written = meshio.save_mesh(self.meshes, path, self.attributes, textures)
+        written = meshio.save_mesh(
+            self.meshes, path, self.attributes, textures, self.report.warnings
+        )
         self.report.output = str(Path(path))
         self.report.files = [str(p) for p in written]
         self.report.timings["save"] = time.perf_counter() - start
@@ -154,7 +156,7 @@ class Prepared:
                 skeleton_hints=_path_or_empty(self.skeleton.hints),
                 save_skeleton_file=str(saved),
             )
-            with meshio.quarantine(meshes, lambda e: _filter_error(e, parameters)):
+            with meshio.refusals_as(lambda e: _filter_error(e, parameters)):
                 values = meshes.apply_filter(FILTER, **kwargs)
             skeleton = Skeleton.parse(saved.read_text())
         timings = {

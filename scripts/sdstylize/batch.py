@@ -14,8 +14,8 @@ Local workers are spawned processes (a fresh pymeshlab each, no state forked fro
 parent), which isolate the batch from real crashes: a worker that dies (a crash, or killed)
 costs the mesh it was converting one retry on a fresh worker, and a mesh that kills two
 workers is reported as failed and costs the batch nothing else. A mesh the filter refuses
-is only a failed report: the worker goes on with the next mesh (pymeshlab's exceptions are
-quarantined, see sdstylize.meshio).
+is only a failed report: the worker goes on with the next mesh (pymeshlab stays safe after a
+refusal, see sdstylize.failsafe).
 
 On a Dask cluster (`--scheduler ADDRESS`), the workers must see the input and output
 folders at the same paths (a shared file system); the batch checks that first.

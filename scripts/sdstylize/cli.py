@@ -473,11 +473,13 @@ def _run_mlx(argv: Sequence[str]) -> int:
     parser.add_argument("-o", "--output", type=Path, required=True, help="the output mesh")
     args = parser.parse_args(argv)
     try:
-        written, timings = mlx.run_script(args.script, args.input, args.output)
+        written, timings, warnings = mlx.run_script(args.script, args.input, args.output)
     except (mlx.ScriptError, meshio.MeshIOError) as error:
         print(f"sdstylize run-mlx: error: {error}", file=sys.stderr)
         return 1
     print(f"wrote {written[-1]} in {sum(timings.values()):.2f} s")
+    for warning in warnings:
+        print(f"  warning: {warning}")
     return 0
 
 
@@ -493,6 +495,7 @@ def _describe(report: Report) -> str:
         f"(asked {asked:g}), height {measured['height']:.4g}, "
         f"{report.quality['inverted_faces']} inverted faces, "
         f"{report.timings.get('total', 0.0):.2f} s; {_describe_skeleton(report.skeleton)}"
+        + "".join(f"\n  warning: {w}" for w in report.warnings)
     )
 
 

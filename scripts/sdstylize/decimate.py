@@ -23,7 +23,7 @@ import numpy as np
 import pymeshlab
 from numpy.typing import NDArray
 
-from . import geometry, meshio
+from . import geometry
 
 # Above this many faces, clustering first: fast-simplification's time grows with the input.
 _CLUSTER_ABOVE_FACES = 300_000
@@ -166,5 +166,4 @@ def _set_texture(meshes: pymeshlab.MeshSet, name: str, image: pymeshlab.Image) -
     with tempfile.TemporaryDirectory(prefix="sdstylize-texture-") as folder:
         path = Path(folder) / Path(name).name
         image.save(str(path))
-        with meshio.quarantine(meshes):
-            meshes.set_texture_per_mesh(textname=str(path))
+        meshes.set_texture_per_mesh(textname=str(path))

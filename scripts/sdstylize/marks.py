@@ -355,9 +355,7 @@ def select(meshes: pymeshlab.MeshSet, marked: NDArray[np.bool_]) -> None:
     mesh = meshes.current_mesh()
     if marked.shape != (mesh.face_number(),):
         raise MarksError(f"{len(marked)} marks for a mesh of {mesh.face_number()} faces")
-    with meshio.quarantine(
-        meshes, lambda e: MarksError(f"cannot select the marks: {meshio.one_line(e)}")
-    ):
+    with meshio.refusals_as(lambda e: MarksError(f"cannot select the marks: {meshio.one_line(e)}")):
         if not marked.any():
             meshes.set_selection_none()
             return

@@ -9,11 +9,10 @@ sees the mesh file sees a finished one. An interrupted write leaves at most a hi
 ``.sdstylize-tmp-PID-*`` folder, which `remove_stale_temporaries` deletes once its process is
 gone.
 
-Every pymeshlab call that can raise runs inside `quarantine`. pymeshlab 2025.7 crashes the
-process when a MeshSet whose last filter raised is destroyed (PyMeshLab issue #399): the
-quarantine keeps such a set alive for the rest of the process, which is enough (so does a
-later successful filter on it), and turns pymeshlab's exception into the layer's own error
-with pymeshlab's (or the filter's) message.
+Every pymeshlab call that can raise runs inside `refusals_as`, which turns pymeshlab's
+exception into the layer's own error with pymeshlab's (or the filter's) message. A MeshSet a
+filter raised on needs no other care: `sdstylize.failsafe` keeps pymeshlab safe after it
+(PyMeshLab issue #399).
 """
 
 from __future__ import annotations
@@ -26,6 +25,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
 import pymeshlab
 
 # The mesh formats pymeshlab 2025.07 reads (its IO plugins; point-cloud-only formats left out:
@@ -71,29 +71,16 @@ PYMESHLAB_ERRORS: tuple[type[BaseException], ...] = (
     IndexError,  # "map::at": a texture pymeshlab has the name but no image of
 )
 """The exceptions by which pymeshlab (and a filter through it) refuses a call."""
-QUARANTINED: list[pymeshlab.MeshSet] = []
-"""The MeshSets a pymeshlab call raised on, kept alive until the process ends."""
 
 
 @contextmanager
-def quarantine(
-    meshes: pymeshlab.MeshSet, error: Callable[[BaseException], Exception] | None = None
-) -> Iterator[pymeshlab.MeshSet]:
-    """Run pymeshlab calls on `meshes`; if one raises, keep `meshes` alive for good.
-
-    Destroying a MeshSet whose last filter raised crashes pymeshlab 2025.7 (PyMeshLab issue
-    #399), so a set that saw an exception is never destroyed. Keeping a set costs its memory
-    until the process ends; failures are rare. With `error`, pymeshlab's refusals (see
-    `PYMESHLAB_ERRORS`) are raised as ``error(refusal)`` (`one_line` gives its message); any
-    other exception goes on unchanged (the set is kept all the same).
-    """
+def refusals_as(error: Callable[[BaseException], Exception]) -> Iterator[None]:
+    """Raise pymeshlab's refusals (see `PYMESHLAB_ERRORS`) in the block as ``error(refusal)``
+    (`one_line` gives its message); any other exception goes on unchanged."""
     try:
-        yield meshes
-    except BaseException as raised:
-        QUARANTINED.append(meshes)
-        if error is not None and isinstance(raised, PYMESHLAB_ERRORS):
-            raise error(raised) from None
-        raise
+        yield
+    except PYMESHLAB_ERRORS as raised:
+        raise error(raised) from None
 
 
 def load_mesh(path: str | os.PathLike[str]) -> pymeshlab.MeshSet:
@@ -105,9 +92,8 @@ def load_mesh(path: str | os.PathLike[str]) -> pymeshlab.MeshSet:
             f"{path}: pymeshlab reads no mesh format with suffix {path.suffix!r}; use one of "
             f"{', '.join(sorted(READ_SUFFIXES))}"
         )
-    with quarantine(
-        pymeshlab.MeshSet(), lambda e: MeshIOError(f"cannot read {path}: {one_line(e)}")
-    ) as meshes:
+    meshes = pymeshlab.MeshSet()
+    with refusals_as(lambda e: MeshIOError(f"cannot read {path}: {one_line(e)}")):
         meshes.load_new_mesh(str(path))
     return meshes
 
@@ -139,6 +125,7 @@ def save_mesh(
     path: str | os.PathLike[str],
     attributes: dict[str, bool] | None = None,
     textures: dict[str, pymeshlab.Image] | None = None,
+    warnings: list[str] | None = None,
 ) -> list[Path]:
     """Write the current mesh to `path` atomically; return every file written (mesh last).
 
@@ -147,26 +134,97 @@ def save_mesh(
     are written beside the mesh under the names the mesh refers to; None lets pymeshlab
     write the mesh's own. (A mesh copied into another MeshSet keeps its texture names but
     not the images, and pymeshlab then fails to save it: pass the original's textures.)
+
+    A mesh pymeshlab's writers would crash on (see `_writable`) is written as far as that is
+    safe; what could not be written is appended to `warnings`.
     """
     target = Path(path)
     check_writable_suffix(target)
-    switches = {}
-    if attributes is not None:
-        accepted = _FORMAT_SWITCHES[target.suffix.lower()]
-        switches = {
-            _SAVE_SWITCH[name]: bool(value)
-            for name, value in attributes.items()
-            if _SAVE_SWITCH[name] in accepted
-        }
+    suffix = target.suffix.lower()
+    if attributes is None:
+        attributes = attributes_of(meshes.current_mesh())
+    writable, attributes, dropped = _writable(meshes, suffix, attributes)
+    if writable is not meshes and textures is None:  # a copy has the names, not the images
+        textures = dict(meshes.current_mesh().textures())
+    meshes = writable
+    if warnings is not None:
+        warnings.extend(f"{target.name}: {note}" for note in dropped)
+    accepted = _FORMAT_SWITCHES[suffix]
+    switches = {
+        _SAVE_SWITCH[name]: bool(value)
+        for name, value in attributes.items()
+        if _SAVE_SWITCH[name] in accepted
+    }
     with staging(target.parent) as folder:
         staged = folder / target.name
-        with quarantine(meshes, lambda e: MeshIOError(f"cannot write {target}: {one_line(e)}")):
+        with refusals_as(lambda e: MeshIOError(f"cannot write {target}: {one_line(e)}")):
             meshes.save_current_mesh(str(staged), save_textures=textures is None, **switches)
             for name, image in (textures or {}).items():
                 texture = folder / _relative(name)
                 texture.parent.mkdir(parents=True, exist_ok=True)
                 image.save(str(texture))
         return publish(folder, target.name)
+
+
+def _writable(
+    meshes: pymeshlab.MeshSet, suffix: str, attributes: dict[str, bool]
+) -> tuple[pymeshlab.MeshSet, dict[str, bool], list[str]]:
+    """The set and attributes to save so that pymeshlab 2025.7's writers do not crash, and
+    what that leaves out.
+
+    The writers trust the texture indices: with more than one texture, the PLY writer writes
+    each face's texture index from its wedge texture coordinates, which a mesh with only
+    per-vertex ones (a PLY with `s t` and two TextureFile comments) does not have: it reads
+    past the end of an empty array (SIGSEGV). Such a mesh is written from a copy whose wedge
+    coordinates are its vertex ones (nothing is lost: each face then records texture 0, as the
+    vertices did). The OBJ and 3DS writers look a face's texture name up by its index
+    unchecked; the PLY reader takes the indices from the file (`texnumber`), so an index past
+    the texture list (seen through a PLY probe when there are two textures or more) drops the
+    wedge texture coordinates from the output.
+    """
+    mesh = meshes.current_mesh()
+    textures = mesh.texture_number()
+    if (
+        suffix == ".ply"
+        and textures > 1
+        and mesh.has_vertex_tex_coord()
+        and not mesh.has_wedge_tex_coord()
+        and attributes.get("vertex_tex_coord", True)
+    ):
+        copy = pymeshlab.MeshSet()
+        copy.add_mesh(mesh)
+        copy.compute_texcoord_transfer_vertex_to_wedge()
+        return copy, attributes, []
+    if (
+        suffix in (".obj", ".3ds")
+        and textures > 1
+        and mesh.has_wedge_tex_coord()
+        and attributes.get("wedge_tex_coord", True)
+    ):
+        indices = _wedge_texture_indices(meshes)
+        bad = indices[(indices < -1) | (indices >= textures)]
+        if bad.size:
+            note = (
+                f"wedge texture coordinates not written: {bad.size} faces refer to texture "
+                f"{int(bad[0])}, and the mesh has {textures} textures (0 to {textures - 1}); "
+                "fix the texture indices (texnumber) of the input"
+            )
+            return meshes, attributes | {"wedge_tex_coord": False}, [note]
+    return meshes, attributes, []
+
+
+def _wedge_texture_indices(meshes: pymeshlab.MeshSet) -> np.ndarray:
+    """Each face's texture index (pymeshlab has no accessor: an ASCII PLY of the faces and
+    their wedge coordinates holds it as the last number of each face's line)."""
+    with tempfile.TemporaryDirectory(prefix="sdstylize-") as scratch:
+        probe = Path(scratch) / "probe.ply"
+        off = {switch: False for switch in _SAVE_SWITCH.values()}
+        meshes.save_current_mesh(
+            str(probe), binary=False, save_textures=False, **off | {"save_wedge_texcoord": True}
+        )
+        lines = probe.read_text().splitlines()
+    body = lines[lines.index("end_header") + 1 + meshes.current_mesh().vertex_number() :]
+    return np.array([int(line.split()[-1]) for line in body if line.strip()], dtype=np.int64)
 
 
 def _relative(name: str) -> Path:

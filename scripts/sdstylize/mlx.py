@@ -24,11 +24,12 @@ def run_script(
     script: str | os.PathLike[str],
     source: str | os.PathLike[str],
     out: str | os.PathLike[str],
-) -> tuple[list[Path], dict[str, float]]:
+) -> tuple[list[Path], dict[str, float], list[str]]:
     """Apply `script` to the mesh `source` and write the result to `out` atomically.
 
-    Returns the files written and the timings. The output keeps the optional attributes the
-    input had (colours, texture coordinates), as far as the format holds them.
+    Returns the files written, the timings and what could not be written (`save_mesh`). The
+    output keeps the optional attributes the input had (colours, texture coordinates), as far
+    as the format holds them.
     """
     script, source, out = Path(script), Path(source), Path(out)
     meshio.check_writable_suffix(out)
@@ -41,16 +42,16 @@ def run_script(
     meshes = meshio.load_mesh(source)
     attributes = meshio.attributes_of(meshes.current_mesh())
     timings = {"load": time.perf_counter() - start}
-    with meshio.quarantine(
-        meshes,
-        lambda e: ScriptError(f"cannot read the filter script {script}: {meshio.one_line(e)}"),
+    with meshio.refusals_as(
+        lambda e: ScriptError(f"cannot read the filter script {script}: {meshio.one_line(e)}")
     ):
         meshes.load_filter_script(str(script))
     apply_start = time.perf_counter()
-    with meshio.quarantine(meshes, lambda e: ScriptError(f"{script}: {meshio.one_line(e)}")):
+    with meshio.refusals_as(lambda e: ScriptError(f"{script}: {meshio.one_line(e)}")):
         meshes.apply_filter_script()
     timings["script"] = time.perf_counter() - apply_start
     save_start = time.perf_counter()
-    written = meshio.save_mesh(meshes, out, attributes)
+    warnings: list[str] = []
+    written = meshio.save_mesh(meshes, out, attributes, warnings=warnings)
     timings["save"] = time.perf_counter() - save_start
-    return written, timings
+    return written, timings, warnings

@@ -19,7 +19,7 @@ import numpy as np
 import pymeshlab
 from numpy.typing import NDArray
 
-from . import decimate, geometry, meshio
+from . import decimate, geometry
 
 AUTO_VERTICES = 500_000
 """Meshes with at least this many vertices are stylized through a proxy by default."""
@@ -63,21 +63,21 @@ def locate(
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """The closest face of the mesh (vertices, faces) to each point, and the barycentric
     coordinates of the closest point in it."""
-    with meshio.quarantine(pymeshlab.MeshSet()) as meshes:
-        meshes.add_mesh(pymeshlab.Mesh(vertices, faces.astype(np.int32)))
-        meshes.add_mesh(pymeshlab.Mesh(points))  # the targets: a point cloud of the query points
-        meshes.transfer_attributes_per_vertex(
-            sourcemesh=0,
-            targetmesh=1,
-            colortransfer=False,
-            savebarycentric=True,
-            # Points farther than this from the proxy get no closest point; the full mesh lies
-            # within a fraction of a percent of its proxy, so this only bounds the search.
-            upperbound=pymeshlab.PercentageValue(10.0),
-        )
-        target = meshes.mesh(1)
-        face = target.vertex_custom_scalar_attribute_array("NearestFaceIndex").astype(np.int64)
-        bary = target.vertex_custom_point_attribute_matrix("BarycentricCoords")
+    meshes = pymeshlab.MeshSet()
+    meshes.add_mesh(pymeshlab.Mesh(vertices, faces.astype(np.int32)))
+    meshes.add_mesh(pymeshlab.Mesh(points))  # the targets: a point cloud of the query points
+    meshes.transfer_attributes_per_vertex(
+        sourcemesh=0,
+        targetmesh=1,
+        colortransfer=False,
+        savebarycentric=True,
+        # Points farther than this from the proxy get no closest point; the full mesh lies
+        # within a fraction of a percent of its proxy, so this only bounds the search.
+        upperbound=pymeshlab.PercentageValue(10.0),
+    )
+    target = meshes.mesh(1)
+    face = target.vertex_custom_scalar_attribute_array("NearestFaceIndex").astype(np.int64)
+    bary = target.vertex_custom_point_attribute_matrix("BarycentricCoords")
     lost = (face < 0) | (np.abs(bary.sum(axis=1) - 1.0) > 1e-6)
     if lost.any():
         # Beyond the bound (a stray part the decimation dropped): the nearest proxy vertex.
@@ -102,14 +102,13 @@ def set_positions(meshes: pymeshlab.MeshSet, vertices: NDArray[np.float64]) -> N
     from a mesh with as many vertices, here a temporary point cloud (building one with faces
     would cost four times as much at a million vertices).
     """
-    with meshio.quarantine(meshes):
-        current = meshes.current_mesh_id()
-        meshes.add_mesh(pymeshlab.Mesh(vertices))
-        target = meshes.current_mesh_id()
-        meshes.set_current_mesh(current)
-        meshes.compute_coord_linear_morphing(targetmesh=target, percentmorph=100.0)
-        meshes.set_current_mesh(target)
-        meshes.delete_current_mesh()
-        meshes.set_current_mesh(current)
-        meshes.compute_normal_per_face()
-        meshes.compute_normal_per_vertex()
+    current = meshes.current_mesh_id()
+    meshes.add_mesh(pymeshlab.Mesh(vertices))
+    target = meshes.current_mesh_id()
+    meshes.set_current_mesh(current)
+    meshes.compute_coord_linear_morphing(targetmesh=target, percentmorph=100.0)
+    meshes.set_current_mesh(target)
+    meshes.delete_current_mesh()
+    meshes.set_current_mesh(current)
+    meshes.compute_normal_per_face()
+    meshes.compute_normal_per_vertex()

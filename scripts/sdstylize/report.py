@@ -74,6 +74,8 @@ class Report:
     timings: dict[str, float] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
     pictures: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    """What could not be written as asked (the writers' limits), one sentence each."""
     key: str | None = None
     """What the outputs depend on (input, skeleton, settings): --resume compares it."""
     resumed: bool = False
