@@ -347,6 +347,13 @@ def test_an_unwritable_format_is_refused_up_front(hero: Path, tmp_path: Path) ->
 class _FailingMeshSet:
     """Writes half a file, then fails like a texture that cannot be saved."""
 
+    def __init__(self) -> None:
+        self._meshes = pymeshlab.MeshSet()
+        self._meshes.create_cube()
+
+    def current_mesh(self) -> pymeshlab.Mesh:
+        return self._meshes.current_mesh()
+
     def save_current_mesh(self, path: str, **_: object) -> None:
         Path(path).write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 9")
         raise pymeshlab.PyMeshLabException("Image x cannot be saved")

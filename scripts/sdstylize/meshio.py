@@ -169,48 +169,68 @@ def save_mesh(
 def _writable(
     meshes: pymeshlab.MeshSet, suffix: str, attributes: dict[str, bool]
 ) -> tuple[pymeshlab.MeshSet, dict[str, bool], list[str]]:
-    """The set and attributes to save so that pymeshlab 2025.7's writers do not crash, and
-    what that leaves out.
+    """The set and attributes to save so that pymeshlab 2025.7's writers neither crash nor
+    refuse, and what that leaves out.
 
-    The writers trust the texture indices: with more than one texture, the PLY writer writes
-    each face's texture index from its wedge texture coordinates, which a mesh with only
-    per-vertex ones (a PLY with `s t` and two TextureFile comments) does not have: it reads
-    past the end of an empty array (SIGSEGV). Such a mesh is written from a copy whose wedge
-    coordinates are its vertex ones (nothing is lost: each face then records texture 0, as the
-    vertices did). The OBJ and 3DS writers look a face's texture name up by its index
-    unchecked; the PLY reader takes the indices from the file (`texnumber`), so an index past
-    the texture list (seen through a PLY probe when there are two textures or more) drops the
-    wedge texture coordinates from the output.
+    - With more than one texture, the PLY writer writes each face's texture index from its
+      wedge texture coordinates, which a mesh with only per-vertex ones (a PLY with `s t` and
+      two TextureFile comments) does not have: it reads past an empty array (SIGSEGV). Such a
+      mesh is written from a copy whose wedge coordinates are its vertex ones: nothing is
+      lost, each face records texture 0 as its vertices did.
+    - The OBJ and 3DS writers look a face's texture name up by its index unchecked, and the PLY
+      reader takes the indices from the file (`texnumber`): an index past the texture list
+      (seen through a PLY probe when there are two textures or more) drops the wedge texture
+      coordinates.
+    - pymeshlab's CTM reader crashes on the CTM it wrote with vertex quality and no vertex
+      colours (it reads the quality from the colours' array): no quality then.
+    - The X3D writer refuses vertex and face colours together, and vertex and wedge texture
+      coordinates together: it gets the vertex colours and the wedge coordinates.
     """
     mesh = meshes.current_mesh()
+    present = attributes_of(mesh)
+    wanted = {name: bool(value) and present[name] for name, value in attributes.items()}
+    notes: list[str] = []
+
+    def drop(name: str, note: str) -> None:
+        wanted[name] = False
+        notes.append(note)
+
     textures = mesh.texture_number()
+    if suffix == ".x3d" and wanted["vertex_color"] and wanted["face_color"]:
+        drop("face_color", "face colours not written: X3D holds vertex or face colours, not both")
+    if suffix == ".x3d" and wanted["vertex_tex_coord"] and wanted["wedge_tex_coord"]:
+        drop(
+            "vertex_tex_coord",
+            "vertex texture coordinates not written: X3D holds vertex or wedge ones, not both "
+            "(the wedge ones are written)",
+        )
+    if suffix == ".ctm" and wanted["vertex_quality"] and not wanted["vertex_color"]:
+        drop(
+            "vertex_quality",
+            "vertex quality not written: pymeshlab crashes reading a CTM file with vertex "
+            "quality and no vertex colours; write PLY to keep it",
+        )
+    if suffix in (".obj", ".3ds") and textures > 1 and wanted["wedge_tex_coord"]:
+        indices = _wedge_texture_indices(meshes)
+        bad = indices[(indices < -1) | (indices >= textures)]
+        if bad.size:
+            drop(
+                "wedge_tex_coord",
+                f"wedge texture coordinates not written: {bad.size} faces refer to texture "
+                f"{int(bad[0])}, and the mesh has {textures} textures (0 to {textures - 1}); "
+                "fix the texture indices (texnumber) of the input",
+            )
     if (
         suffix == ".ply"
         and textures > 1
-        and mesh.has_vertex_tex_coord()
-        and not mesh.has_wedge_tex_coord()
-        and attributes.get("vertex_tex_coord", True)
+        and wanted["vertex_tex_coord"]
+        and not present["wedge_tex_coord"]
     ):
         copy = pymeshlab.MeshSet()
         copy.add_mesh(mesh)
         copy.compute_texcoord_transfer_vertex_to_wedge()
-        return copy, attributes, []
-    if (
-        suffix in (".obj", ".3ds")
-        and textures > 1
-        and mesh.has_wedge_tex_coord()
-        and attributes.get("wedge_tex_coord", True)
-    ):
-        indices = _wedge_texture_indices(meshes)
-        bad = indices[(indices < -1) | (indices >= textures)]
-        if bad.size:
-            note = (
-                f"wedge texture coordinates not written: {bad.size} faces refer to texture "
-                f"{int(bad[0])}, and the mesh has {textures} textures (0 to {textures - 1}); "
-                "fix the texture indices (texnumber) of the input"
-            )
-            return meshes, attributes | {"wedge_tex_coord": False}, [note]
-    return meshes, attributes, []
+        return copy, wanted, notes
+    return meshes, wanted, notes
 
 
 def _wedge_texture_indices(meshes: pymeshlab.MeshSet) -> np.ndarray:
