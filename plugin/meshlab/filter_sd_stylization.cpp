@@ -87,12 +87,15 @@ QString FilterSDStylizationPlugin::pythonFilterName(ActionIDType filter) const {
 QString FilterSDStylizationPlugin::filterInfo(ActionIDType filter) const {
   if (filter != FP_SD_STYLIZATION) return QString();
   return "Turns a character mesh into its <b>SD (super-deformed, chibi) version</b>: a big "
-         "round head, a short chubby body and stubby limbs; only vertex positions change. It "
-         "needs the character's <i>skeleton file</i>; the <b>selected faces</b> mark signature "
-         "features that the stretch and enlarge factors exaggerate. Changing only proportions "
-         "or factors re-solves in milliseconds (live preview). The filter reports the "
-         "proportions reached on the skeleton and measured on the mesh, and any folded faces. "
-         "Each parameter's tooltip gives its meaning and range." +
+         "round head, a short chubby body and stubby limbs; only vertex positions change. The "
+         "character's skeleton is embedded automatically (a biped or a quadruped, standing "
+         "along any axis); when no template fits plausibly the filter stops and says how to "
+         "help it: <i>skeleton hints</i> (picked points naming joints) or a <i>skeleton "
+         "file</i>. The <b>selected faces</b> mark signature features that the stretch and "
+         "enlarge factors exaggerate. Changing only proportions or factors re-solves in "
+         "milliseconds (live preview). The filter reports the proportions reached on the "
+         "skeleton and measured on the mesh, and any folded faces. Each parameter's tooltip "
+         "gives its meaning and range." +
          html_paper();
 }
 
@@ -231,6 +234,17 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   setup.weights.signature = par.getFloat("w_signature");
   sds::check_term_weights(setup.weights);
   setup.head_radius = par.getFloat("head_radius");
+  // Refusals that need no work on the mesh come before any: a run must not embed and factor
+  // for seconds and then find that it cannot save the skeleton or has no quality to use.
+  const bool use_quality = par.getBool("use_quality_as_importance");
+  if (use_quality && !mesh.hasDataMask(MeshModel::MM_VERTQUALITY))
+    throw MLException(
+        "SD Stylization: use_quality_as_importance needs per-vertex quality, "
+        "and the mesh has none (compute or paint one first)");
+  const QString save_path = par.getSaveFileName("save_skeleton_file");
+  if (!save_path.isEmpty() && !QFileInfo(save_path).absoluteDir().exists())
+    throw sds::Error("cannot write the skeleton to \"" + save_path.toStdString() +
+                     "\": its folder does not exist");
 
   // The skeleton comes from its file, or is embedded (then the options say how).
   const QString skeleton_path = par.getOpenFileName("skeleton_file");
@@ -253,14 +267,7 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   setup.V = mm.V;
   setup.F = mm.F;
   setup.marked = mm.marked;
-  const bool use_quality = par.getBool("use_quality_as_importance");
-  if (use_quality) {
-    if (!mesh.hasDataMask(MeshModel::MM_VERTQUALITY))
-      throw MLException(
-          "SD Stylization: use_quality_as_importance needs per-vertex quality, "
-          "and the mesh has none (compute or paint one first)");
-    setup.smoothing_weight = sds::meshlab::vertex_quality(mesh.cm, mm);
-  }
+  if (use_quality) setup.smoothing_weight = sds::meshlab::vertex_quality(mesh.cm, mm);
 
   sds::meshlab::Digest digest;
   digest.add(setup.V.data(), sizeof(double) * setup.V.size());
@@ -332,7 +339,6 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   for (const std::string& w : stylizer.warnings()) warnings << QString::fromStdString(w);
   for (const std::string& w : r.warnings) warnings << QString::fromStdString(w);
   for (const QString& w : warnings) log("SD Stylization: %s", qUtf8Printable(w));
-  const QString save_path = par.getSaveFileName("save_skeleton_file");
   if (!save_path.isEmpty()) save_text(save_path, sds::skeleton_to_json(stylizer.setup().skeleton));
   if (par.getBool("inspection_layers")) {
     sds::meshlab::show_bone_weights(md, mesh.cm, mm, stylizer.rig());

@@ -60,10 +60,12 @@ PREVIEW_STEPS = 7
 
 @dataclass(frozen=True)
 class Parameter:
-    """One parameter as pymeshlab lists it (print_filter_parameter_list): name and type."""
+    """One parameter as pymeshlab lists it (print_filter_parameter_list): name, type and
+    default (as Python writes it: '', False, 0, 2.5, 'auto')."""
 
     name: str
     kind: str
+    default: str
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +79,8 @@ def parameters() -> list[Parameter]:
     out = subprocess.run(
         [sys.executable, "-c", script], capture_output=True, text=True, check=True
     ).stdout
-    found = [Parameter(m[1], m[2]) for m in re.finditer(r"^\t(\w+) : (\w+)", out, re.M)]
+    listed = re.finditer(r"^\t(\w+) : (\w+) = (.*)$", out, re.M)
+    found = [Parameter(m[1], m[2], m[3].strip()) for m in listed]
     assert found, out
     return found
 
@@ -221,6 +224,51 @@ def slider_reach(meshlab: MeshLab, parameters: list[Parameter], name: str) -> li
     return ends
 
 
+# A claim that the filter cannot run without something: "It needs the skeleton file".
+NEEDS = re.compile(r"\b(?:needs?|requires?|must be given)\b([^.;:]*)", re.IGNORECASE)
+UNSET = ("''", "False", "0")  # the defaults that leave a parameter empty or off
+
+
+def help_text_drift(help_html: str, parameters: list[Parameter], labels: dict[str, str]) -> list:
+    """The claims of the dialog's help text that the parameters' defaults contradict: that the
+    filter needs a parameter (named by its label) that is empty or off by default, so that the
+    filter runs without it; and, the skeleton file being empty by default, any help that does
+    not say the skeleton is automatic."""
+    text = " ".join(re.sub(r"<[^>]+>", " ", help_html).split()).lower()
+    drift = []
+    for p in parameters:
+        label = labels[p.name].lower()
+        if p.default in UNSET:
+            drift += [
+                f'the help says the filter needs "{labels[p.name]}" ("{clause.strip()}"), '
+                f"which is {p.default} by default"
+                for clause in NEEDS.findall(text)
+                if label in clause
+            ]
+    skeleton = next(p for p in parameters if p.name == "skeleton_file")
+    if skeleton.default == "''" and "automatic" not in text:
+        drift.append(
+            "the skeleton file is empty by default, and the help does not say the "
+            "skeleton is automatic"
+        )
+    return drift
+
+
+def test_the_help_text_check_sees_the_old_text(parameters: list[Parameter]) -> None:
+    """The check above, on the help text of before the automatic skeleton (so it can fail)."""
+    labels = {p.name: p.name.replace("_", " ").capitalize() for p in parameters}
+    old = (
+        "Turns a character mesh into its <b>SD version</b>. It needs the character's "
+        "<i>skeleton file</i>; the <b>selected faces</b> mark signature features."
+    )
+    assert help_text_drift(old, parameters, labels) == [
+        'the help says the filter needs "Skeleton file" ("the character\'s skeleton file"), '
+        "which is '' by default",
+        "the skeleton file is empty by default, and the help does not say the skeleton is "
+        "automatic",
+    ]
+
+
 def test_dialog_labels_tooltips_and_editors(
     start_meshlab: StartMeshLab, parameters: list[Parameter]
 ) -> None:
@@ -232,6 +280,11 @@ def test_dialog_labels_tooltips_and_editors(
     meshlab.screenshot("dialog-crop", window)
 
     rows = rows_by_name(meshlab, parameters)
+    # The help text above the parameters says nothing their defaults contradict.
+    help_html = window.one_named("filterInfoLabel").text
+    assert "SD (super-deformed" in help_html
+    labels = {name: row.label.text for name, row in rows.items()}
+    assert help_text_drift(help_html, parameters, labels) == []
     assert any(SLIDERS.fullmatch(p.name) for p in parameters), "no proportion to check"
     missing_range = set()
     for p in parameters:
