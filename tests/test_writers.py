@@ -200,3 +200,36 @@ def test_texture_indices_past_the_list_drop_the_wedge_coordinates_with_a_warning
             assert f"12 faces refer to texture {texnumber}" in warning
             assert "texnumber" in warning
             assert suffix == ".3ds" or not result["wedge_uv"]  # the 3DS reader always has them
+
+
+def test_the_command_line_converts_a_character_written_that_way(
+    characters: Path, tmp_path: Path
+) -> None:
+    """`sdstylize IN.ply -o OUT.ply` on a character with `s t` per vertex and two TextureFile
+    comments whose images are missing (it died with SIGSEGV in the PLY writer)."""
+    import pymeshlab
+
+    meshes = pymeshlab.MeshSet()
+    meshes.load_new_mesh(str(characters / "hero.ply"))
+    vertices, faces = meshes.current_mesh().vertex_matrix(), meshes.current_mesh().face_matrix()
+    header = ["ply", "format ascii 1.0", "comment TextureFile a.png", "comment TextureFile b.png"]
+    header += [f"element vertex {len(vertices)}", *(f"property float {c}" for c in "xyzst")]
+    header += [f"element face {len(faces)}", "property list uchar int vertex_indices"]
+    rows = [f"{x} {y} {z} {x % 1} {y % 1}" for x, y, z in vertices]
+    rows += [f"3 {a} {b} {c}" for a, b, c in faces]
+    source = tmp_path / "hero.ply"
+    source.write_text("\n".join([*header, "end_header", *rows]) + "\n")
+    run = subprocess.run(
+        [sys.executable, "-c", "import sys, sdstylize.cli; sys.exit(sdstylize.cli.main())"]
+        + [str(source), "-o", str(tmp_path / "out" / "sd.ply"), "--no-pictures"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    out = pymeshlab.MeshSet()
+    out.load_new_mesh(str(tmp_path / "out" / "sd.ply"))
+    mesh = out.current_mesh()
+    assert mesh.face_number() == len(faces) and mesh.texture_number() == 2
+    assert mesh.has_vertex_tex_coord()
