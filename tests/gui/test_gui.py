@@ -227,6 +227,9 @@ def slider_reach(meshlab: MeshLab, parameters: list[Parameter], name: str) -> li
 # A claim that the filter cannot run without something: "It needs the skeleton file".
 NEEDS = re.compile(r"\b(?:needs?|requires?|must be given)\b([^.;:]*)", re.IGNORECASE)
 UNSET = ("''", "False", "0")  # the defaults that leave a parameter empty or off
+# "The skeleton is embedded automatically", in one sentence (the paper cited below the help
+# text is about "automatic rigging", which says nothing of this filter).
+AUTOMATIC_SKELETON = re.compile(r"skeleton[^.]*automatic|automatic[^.]*skeleton")
 
 
 def help_text_drift(help_html: str, parameters: list[Parameter], labels: dict[str, str]) -> list:
@@ -246,7 +249,7 @@ def help_text_drift(help_html: str, parameters: list[Parameter], labels: dict[st
                 if label in clause
             ]
     skeleton = next(p for p in parameters if p.name == "skeleton_file")
-    if skeleton.default == "''" and "automatic" not in text:
+    if skeleton.default == "''" and not AUTOMATIC_SKELETON.search(text):
         drift.append(
             "the skeleton file is empty by default, and the help does not say the "
             "skeleton is automatic"
@@ -260,6 +263,8 @@ def test_the_help_text_check_sees_the_old_text(parameters: list[Parameter]) -> N
     old = (
         "Turns a character mesh into its <b>SD version</b>. It needs the character's "
         "<i>skeleton file</i>; the <b>selected faces</b> mark signature features."
+        "<br><br>Baran, Popovi&#263;, <i>Automatic rigging and animation of 3D "
+        "characters</i>, SIGGRAPH 2007."
     )
     assert help_text_drift(old, parameters, labels) == [
         'the help says the filter needs "Skeleton file" ("the character\'s skeleton file"), '
