@@ -13,7 +13,6 @@ import numpy as np
 import pymeshlab
 import pytest
 from sdstylize import corpus, quality
-from sdstylize.meshio import quarantine
 
 TARGET = 0.9
 """The share of the corpus that must come out clean (issue 9)."""
@@ -37,8 +36,7 @@ def loaded(character: corpus.Character) -> tuple[np.ndarray, np.ndarray, bool]:
     """The file's vertices and faces as pymeshlab reads them, and whether it has texture
     coordinates (copies: a Mesh is a view into its living MeshSet)."""
     meshes = pymeshlab.MeshSet()
-    with quarantine(meshes):
-        meshes.load_new_mesh(str(corpus.folder() / character.file))
+    meshes.load_new_mesh(str(corpus.folder() / character.file))
     mesh = meshes.current_mesh()
     textured = mesh.has_vertex_tex_coord() or mesh.has_wedge_tex_coord()
     return mesh.vertex_matrix().copy(), mesh.face_matrix().copy(), textured

@@ -32,7 +32,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from . import FILTER, load, render
-from .meshio import PYMESHLAB_ERRORS, one_line, quarantine
+from .meshio import PYMESHLAB_ERRORS, one_line
 from .skeleton import BONES, Skeleton
 
 COINCIDENT = 1e-7
@@ -340,16 +340,14 @@ def run(path: str | Path, *, expected_template: str, up: str) -> Run:
     and measure the four checks. `up` names the character's up axis ("+Y")."""
     load()
     meshes = pymeshlab.MeshSet()
-    with quarantine(meshes):
-        meshes.load_new_mesh(str(path))
+    meshes.load_new_mesh(str(path))
     mesh = meshes.current_mesh()
     before, faces = mesh.vertex_matrix().copy(), mesh.face_matrix().astype(np.int64)
     with tempfile.TemporaryDirectory() as folder:
         saved = Path(folder) / "skeleton.json"
         start = time.perf_counter()
         try:
-            with quarantine(meshes):
-                report = meshes.apply_filter(FILTER, save_skeleton_file=str(saved))
+            report = meshes.apply_filter(FILTER, save_skeleton_file=str(saved))
         except PYMESHLAB_ERRORS as refusal:
             seconds = time.perf_counter() - start
             return Run(None, one_line(refusal), before, None, faces, None, {}, seconds)
