@@ -228,3 +228,43 @@ def test_marks_on_deleted_faces_are_ignored(hero, tmp_path):
     _, r, out = stylize(Character(hero.mesh, tmp_path / "s.json"), ms)
     assert r["marked_vertices"] == 0
     assert np.isfinite(out).all()
+
+
+def test_every_face_doubled_is_the_same_character(hero):
+    """Doubled faces (MeshLab users meet them) are one surface: the same automatic skeleton,
+    and a finite result with the input's connectivity (the volume test ignores the repeats)."""
+    vertices, faces = arrays(hero)
+    plain = mesh_set(hero)
+    reference = apply(plain)
+    for doubled in (np.vstack([faces, faces]), np.vstack([faces, faces[:, ::-1]])):
+        ms = mesh_set(hero)
+        custom(ms, vertices, doubled)
+        report = apply(ms)
+        assert report["embedding_cost"] == reference["embedding_cost"]
+        out = ms.current_mesh()
+        assert np.isfinite(out.vertex_matrix()).all()
+        assert np.array_equal(out.face_matrix(), doubled)
+
+
+def test_a_collapsed_automatic_skeleton_is_refused_in_the_users_terms(hero, tmp_path):
+    """Two joints of a bone at the same point (here pinned so; noise on a thin limb did it):
+    the message says what happened to the skeleton and how to help, not which bone is short."""
+    hints = tmp_path / "hints.pp"
+    x, y, z = map(float, hero.joints["r_elbow"])
+    rows = "".join(
+        f'<point x="{x!r}" y="{y!r}" z="{z!r}" name="{n}" active="1"/>'
+        for n in ("r_shoulder", "r_elbow")
+    )
+    hints.write_text(f"<!DOCTYPE PickedPoints><PickedPoints>{rows}</PickedPoints>")
+    ms = mesh_set(hero)
+    before = ms.current_mesh().vertex_matrix().copy()
+    with pytest.raises(pymeshlab.PyMeshLabException) as error:
+        apply(ms, skeleton_hints=str(hints))
+    message = str(error.value)
+    assert (
+        'the automatic skeleton collapsed: joints "r_shoulder" and "r_elbow" of the biped came '
+        "out at the same point" in message
+    )
+    assert "smooth or repair the mesh" in message
+    assert "skeleton_hints" in message
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), before)

@@ -411,6 +411,38 @@ TEST(Embedding, IgnoresSmallPartsAndSurvivesHoles) {
   EXPECT_LT(worst_error(e, c, Eigen::Matrix3d::Identity(), 1.0, &which), 0.06) << which;
 }
 
+TEST(Embedding, IgnoresDuplicateFaces) {
+  // Every face doubled (once reversed): the same surface, the same skeleton, and a note.
+  const Character c = biped();
+  const Embedding base = embed_skeleton(c.mesh.V, c.mesh.F, quick());
+  Faces doubled(2 * c.mesh.F.rows(), 3);
+  doubled << c.mesh.F, c.mesh.F.rowwise().reverse();
+  const Embedding e = embed_skeleton(c.mesh.V, doubled, quick());
+  EXPECT_EQ((e.skeleton.joints - base.skeleton.joints).cwiseAbs().maxCoeff(), 0.0);
+  bool noted = false;
+  for (const std::string& n : e.notes)
+    noted = noted || n.find("ignored " + std::to_string(c.mesh.F.rows()) + " duplicate faces") !=
+                         std::string::npos;
+  EXPECT_TRUE(noted);
+}
+
+TEST(Embedding, ACollapsedSkeletonIsRefusedInTheUsersTerms) {
+  const Character c = biped();
+  EmbeddingOptions o = quick();
+  o.pinned["r_shoulder"] = o.pinned["r_elbow"] = c.joints.at("r_elbow");
+  try {
+    embed_skeleton(c.mesh.V, c.mesh.F, o);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("the automatic skeleton collapsed: joints "
+                                         "\"r_shoulder\" and \"r_elbow\" of the biped came "
+                                         "out at the same point"),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("skeleton_hints"), std::string::npos);
+  }
+}
+
 TEST(Embedding, DecimatesDenseMeshesAndSaysSo) {
   const Character c = biped();
   EmbeddingOptions o = quick();

@@ -40,6 +40,20 @@ std::vector<const SkeletonTemplate*> templates_to_try(const EmbeddingOptions& op
   return {t};
 }
 
+/// A bone of no length cannot be stylized: say what happened to the character and how to help.
+void check_bone_lengths(const Skeleton& skeleton, const Vertices& V) {
+  const double diagonal = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+  const SkeletonTemplate& t = *skeleton.layout;
+  for (int b = 0; b < t.bone_count(); ++b)
+    if (!(skeleton.length(b) > 1e-9 * diagonal))
+      throw Error("the automatic skeleton collapsed: joints \"" + t.joint_names[t.bones[b].from] +
+                  "\" and \"" + t.joint_names[t.bones[b].to] + "\" of the " + t.name +
+                  " came out at the same point (a noisy or broken surface there?): smooth or "
+                  "repair the mesh (Filters > Smoothing, Fairing and Deformation, or Cleaning "
+                  "and Repairing), give some joints as hints (Edit > PickPoints, saved as a .pp "
+                  "file in skeleton_hints), or give a skeleton_file");
+}
+
 }  // namespace
 
 double field_spacing(const Vertices& V, int voxel_budget) {
@@ -167,6 +181,7 @@ Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptio
   }
   for (const auto& [name, at] : options.pinned)
     result.skeleton.joints.row(result.skeleton.layout->joint_index(name)) = at.transpose();
+  check_bone_lengths(result.skeleton, V);
   result.timings.placement = seconds_since(t0);
 
   result.cost = best.cost;

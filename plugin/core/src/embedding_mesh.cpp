@@ -70,12 +70,39 @@ void cluster_vertices(const Vertices& V, const Faces& F, const Eigen::VectorXi& 
   }
 }
 
+/// F without repeats of a face (the same three vertices, in either orientation), keeping each
+/// first one. A doubled face is one surface to the user; to the inside test's crossing parity it
+/// would be two, and a mesh with every face doubled would enclose nothing.
+Faces unique_faces(const Faces& F, int* duplicates) {
+  std::vector<std::array<int, 4>> sorted(F.rows());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    sorted[f] = {F(f, 0), F(f, 1), F(f, 2), static_cast<int>(f)};
+    std::sort(sorted[f].begin(), sorted[f].begin() + 3);
+  }
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<int> first;
+  for (size_t s = 0; s < sorted.size(); ++s)
+    if (s == 0 || !std::equal(sorted[s].begin(), sorted[s].begin() + 3, sorted[s - 1].begin()))
+      first.push_back(sorted[s][3]);
+  std::sort(first.begin(), first.end());
+  *duplicates = static_cast<int>(F.rows()) - static_cast<int>(first.size());
+  Faces out(static_cast<Eigen::Index>(first.size()), 3);
+  for (size_t k = 0; k < first.size(); ++k) out.row(k) = F.row(first[k]);
+  return out;
+}
+
 }  // namespace
 
-PreparedMesh prepare_mesh(const Vertices& V, const Faces& F, int vertex_budget, double min_fraction,
-                          std::vector<std::string>* notes) {
+PreparedMesh prepare_mesh(const Vertices& V, const Faces& all_faces, int vertex_budget,
+                          double min_fraction, std::vector<std::string>* notes) {
   std::vector<std::string> ignored;
   if (!notes) notes = &ignored;
+  int duplicates = 0;
+  const Faces F = unique_faces(all_faces, &duplicates);
+  if (duplicates > 0)
+    notes->push_back("ignored " + std::to_string(duplicates) +
+                     " duplicate faces for the skeleton (faces given twice, as Filters > Cleaning "
+                     "and Repairing > Remove Duplicate Faces would)");
   const MeshDiagnosis d = diagnose_mesh(V, F);
   if (d.boundary_edge_count > 0 || d.non_manifold_edge_count > 0)
     notes->push_back("the mesh has " + std::to_string(d.boundary_edge_count) + " boundary and " +

@@ -199,7 +199,10 @@ Eigen::Vector3d exit_point(const DistanceField& field, const Eigen::Vector3d& p,
 
 /// Least-squares polyline through the axis samples [first, last] with fixed ends and two free
 /// breakpoints, pulled towards the fractions `prior` of the polyline's length: the limb's two
-/// middle joints where it bends, where the template expects them where it is straight.
+/// middle joints where it bends, where the template expects them where it is straight. No
+/// breakpoint is the start itself (an arm starts at its first sample): the bone would have no
+/// length. A range too short for two breakpoints (a stump that noise left of a limb) gets them
+/// on the straight line at the prior's fractions.
 std::pair<Eigen::Vector3d, Eigen::Vector3d> fit_bends(const Axis& axis, int first, int last,
                                                       const Eigen::Vector3d& start,
                                                       const Eigen::Vector3d& end,
@@ -220,6 +223,7 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> fit_bends(const Axis& axis, int firs
   for (int i = first; i < last; i += stride)
     for (int j = i + 1; j < last; j += stride) {
       const Eigen::Vector3d a = axis.points[i], b = axis.points[j];
+      if (a == start) continue;
       double e = 0;
       for (int k = first; k <= last; k += std::max(1, stride / 2)) {
         const Eigen::Vector3d& p = axis.points[k];
@@ -235,6 +239,7 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> fit_bends(const Axis& axis, int firs
       e += prior_weight * ((fi - prior[0]) * (fi - prior[0]) + (fj - prior[1]) * (fj - prior[1]));
       if (e < best) best = e, bi = i, bj = j;
     }
+  if (best == kInf) return {start + prior[0] * (end - start), start + prior[1] * (end - start)};
   return {axis.points[bi], axis.points[bj]};
 }
 

@@ -78,9 +78,10 @@ Eigen::Vector3d parse_axis(const std::string& name);
 /// Name of the coordinate axis closest to `direction`, like "-Z".
 std::string axis_name(const Eigen::Vector3d& direction);
 
-/// Mesh reduced to what the embedding uses: components whose bounding-box diagonal is smaller
-/// than `min_fraction` of the whole mesh's are dropped, and meshes over `vertex_budget` vertices
-/// are simplified by vertex clustering. `notes` (may be null) receives what was done.
+/// Mesh reduced to what the embedding uses: duplicate faces and components whose bounding-box
+/// diagonal is smaller than `min_fraction` of the whole mesh's are dropped, and meshes over
+/// `vertex_budget` vertices are simplified by vertex clustering. `notes` (may be null) receives
+/// what was done.
 struct PreparedMesh {
   Vertices V;
   Faces F;
