@@ -1,7 +1,7 @@
 # SD Stylize. `make demo` and `make test` do the whole set-up first (see README.md).
 PY := .venv/bin/python
 
-.PHONY: setup demo test test-core test-python bench lint format clean
+.PHONY: setup demo test test-core test-python test-sanitize fuzz bench lint format clean
 
 setup:
 	@bash scripts/setup/setup.sh
@@ -17,7 +17,15 @@ test-core:
 test-python:
 	$(PY) -m pytest -q tests
 
-bench: setup
+# The core, the plugin and the pymeshlab tests under AddressSanitizer + UBSan (build/sanitize).
+test-sanitize: setup
+	@bash scripts/sanitize/run.sh
+
+# The whole fuzz corpus (tests/fuzz.py; its fast slice is part of test-python).
+fuzz: setup
+	$(PY) tests/fuzz.py --json build/fuzz/results.json
+
+bench: setup fuzz
 	$(PY) bench/run.py
 	$(PY) bench/proxy.py
 	$(PY) bench/embedding_accuracy.py --out bench/embedding.md

@@ -11,6 +11,15 @@ endif()
 
 option(SDSTYLIZE_MESHLAB_PLUGIN "Build the MeshLab filter plugin (needs MeshLab sources and pymeshlab)" ON)
 option(SDSTYLIZE_TESTS "Build the core unit tests" ON)
+# `make test-sanitize`: everything of ours (core, plugin, tests) with AddressSanitizer and
+# UndefinedBehaviorSanitizer. The plugin then needs the sanitizer runtimes preloaded into its
+# host process (scripts/sanitize/run.sh). Any undefined behaviour aborts, like a memory error.
+option(SDSTYLIZE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(SDSTYLIZE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
