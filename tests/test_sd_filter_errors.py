@@ -10,7 +10,16 @@ import shutil
 import numpy as np
 import pymeshlab
 import pytest
-from sdfilter import Character, apply, arrays, mesh_set, procedural, select_faces, stylize
+from sdfilter import (
+    Character,
+    apply,
+    arrays,
+    cgal,
+    mesh_set,
+    procedural,
+    select_faces,
+    stylize,
+)
 
 
 @pytest.fixture
@@ -268,3 +277,21 @@ def test_a_collapsed_automatic_skeleton_is_refused_in_the_users_terms(hero, tmp_
     assert "smooth or repair the mesh" in message
     assert "skeleton_hints" in message
     assert np.array_equal(ms.current_mesh().vertex_matrix(), before)
+
+
+def test_a_noisy_armadillo_keeps_every_bone(tmp_path):
+    """1% Gaussian noise (of the height) on the Armadillo once put its elbow on its shoulder
+    ("bone r_upper_arm has zero length"): the arm's bend is never its start now."""
+    armadillo = cgal("armadillo")
+    vertices, faces = arrays(armadillo)
+    height = np.ptp(vertices, axis=0).max()
+    noisy = vertices + np.random.default_rng(8).normal(0, 0.01 * height, vertices.shape)
+    ms = mesh_set(armadillo)
+    custom(ms, noisy, faces)
+    saved = tmp_path / "noisy.skeleton.json"
+    report = apply(ms, save_skeleton_file=str(saved))
+    assert report["skeleton_embedded"]
+    assert np.isfinite(ms.current_mesh().vertex_matrix()).all()
+    joints = json.loads(saved.read_text())["joints"]
+    upper_arm = np.linalg.norm(np.subtract(joints["r_elbow"], joints["r_shoulder"]))
+    assert upper_arm > 0.05 * height
