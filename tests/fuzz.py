@@ -68,7 +68,9 @@ REFUSALS = {
     "no plausible skeleton": r"no plausible (biped|quadruped) skeleton fits this mesh .* give some "
     r"joints as hints",
     "no volume": r"the mesh encloses no volume .* a skeleton needs a solid character",
-    "collapsed skeleton": r"the automatic skeleton collapsed .* give some joints as hints",
+    "collapsed skeleton": r"the automatic skeleton collapsed: .* give some joints as hints",
+    "skeleton astray": r"the automatic skeleton went astray: .* give some joints as hints",
+    "no limbs": r"the shape has no limbs .* a skeleton needs a character with a body and limbs",
     "coincident vertices": r"all vertices of the mesh coincide",
     "no triangles": r"the mesh has no triangles",
 }

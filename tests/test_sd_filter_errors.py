@@ -7,6 +7,7 @@ import json
 import re
 import shutil
 
+import fuzz
 import numpy as np
 import pymeshlab
 import pytest
@@ -295,3 +296,20 @@ def test_a_noisy_armadillo_keeps_every_bone(tmp_path):
     joints = json.loads(saved.read_text())["joints"]
     upper_arm = np.linalg.norm(np.subtract(joints["r_elbow"], joints["r_shoulder"]))
     assert upper_arm > 0.05 * height
+
+
+def test_an_automatic_skeleton_gone_astray_is_refused_in_the_users_terms():
+    """2% noise on CGAL's cow (a case of the fuzz corpus) once sent a hip joint far outside the
+    mesh, refused as if a skeleton file belonged to another mesh: now it says what happened."""
+    cow = cgal("cow")
+    vertices, faces = arrays(cow)
+    noisy, _, _ = fuzz.mutate(vertices, faces, fuzz.Case("cow", "noise", 2.0))
+    ms = mesh_set(cow)
+    custom(ms, noisy, faces)
+    with pytest.raises(pymeshlab.PyMeshLabException) as error:
+        apply(ms)
+    message = str(error.value)
+    assert 'the automatic skeleton went astray: its joint "l_hip" of the' in message
+    assert "came out far outside the mesh" in message
+    assert "skeleton_hints" in message
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), noisy)

@@ -6,7 +6,9 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
+#include <string>
 
 namespace sds {
 namespace {
@@ -40,18 +42,30 @@ std::vector<const SkeletonTemplate*> templates_to_try(const EmbeddingOptions& op
   return {t};
 }
 
-/// A bone of no length cannot be stylized: say what happened to the character and how to help.
-void check_bone_lengths(const Skeleton& skeleton, const Vertices& V) {
-  const double diagonal = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+/// An automatic skeleton gone wrong (on a noisy or broken surface): a bone of no length, or a
+/// joint it found far outside the mesh, cannot be stylized. Say what happened to the character
+/// and how to help, rather than what the skeleton check says of a skeleton file.
+void check_embedded(const Skeleton& skeleton, const Vertices& V,
+                    const std::map<std::string, Eigen::Vector3d>& pinned) {
+  const std::string help =
+      " (a noisy or broken surface there?): smooth or repair the mesh (Filters > Smoothing, "
+      "Fairing and Deformation, or Cleaning and Repairing), give some joints as hints (Edit > "
+      "PickPoints, saved as a .pp file in skeleton_hints), or give a skeleton_file";
   const SkeletonTemplate& t = *skeleton.layout;
+  const Eigen::RowVector3d lo = V.colwise().minCoeff(), hi = V.colwise().maxCoeff();
+  const double diagonal = (hi - lo).norm();
+  for (int j = 0; j < t.joint_count(); ++j) {
+    const Eigen::RowVector3d p = skeleton.joints.row(j);
+    if (!pinned.count(t.joint_names[j]) &&
+        (p - p.cwiseMax(lo).cwiseMin(hi)).norm() > 0.25 * diagonal)
+      throw Error("the automatic skeleton went astray: its joint \"" + t.joint_names[j] +
+                  "\" of the " + t.name + " came out far outside the mesh" + help);
+  }
   for (int b = 0; b < t.bone_count(); ++b)
     if (!(skeleton.length(b) > 1e-9 * diagonal))
       throw Error("the automatic skeleton collapsed: joints \"" + t.joint_names[t.bones[b].from] +
                   "\" and \"" + t.joint_names[t.bones[b].to] + "\" of the " + t.name +
-                  " came out at the same point (a noisy or broken surface there?): smooth or "
-                  "repair the mesh (Filters > Smoothing, Fairing and Deformation, or Cleaning "
-                  "and Repairing), give some joints as hints (Edit > PickPoints, saved as a .pp "
-                  "file in skeleton_hints), or give a skeleton_file");
+                  " came out at the same point" + help);
 }
 
 }  // namespace
@@ -181,7 +195,7 @@ Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptio
   }
   for (const auto& [name, at] : options.pinned)
     result.skeleton.joints.row(result.skeleton.layout->joint_index(name)) = at.transpose();
-  check_bone_lengths(result.skeleton, V);
+  check_embedded(result.skeleton, V, options.pinned);
   result.timings.placement = seconds_since(t0);
 
   result.cost = best.cost;
