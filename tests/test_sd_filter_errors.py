@@ -7,10 +7,20 @@ import json
 import re
 import shutil
 
+import fuzz
 import numpy as np
 import pymeshlab
 import pytest
-from sdfilter import Character, apply, arrays, mesh_set, procedural, select_faces, stylize
+from sdfilter import (
+    Character,
+    apply,
+    arrays,
+    cgal,
+    mesh_set,
+    procedural,
+    select_faces,
+    stylize,
+)
 
 
 @pytest.fixture
@@ -228,3 +238,78 @@ def test_marks_on_deleted_faces_are_ignored(hero, tmp_path):
     _, r, out = stylize(Character(hero.mesh, tmp_path / "s.json"), ms)
     assert r["marked_vertices"] == 0
     assert np.isfinite(out).all()
+
+
+def test_every_face_doubled_is_the_same_character(hero):
+    """Doubled faces (MeshLab users meet them) are one surface: the same automatic skeleton,
+    and a finite result with the input's connectivity (the volume test ignores the repeats)."""
+    vertices, faces = arrays(hero)
+    plain = mesh_set(hero)
+    reference = apply(plain)
+    for doubled in (np.vstack([faces, faces]), np.vstack([faces, faces[:, ::-1]])):
+        ms = mesh_set(hero)
+        custom(ms, vertices, doubled)
+        report = apply(ms)
+        assert report["embedding_cost"] == reference["embedding_cost"]
+        out = ms.current_mesh()
+        assert np.isfinite(out.vertex_matrix()).all()
+        assert np.array_equal(out.face_matrix(), doubled)
+
+
+def test_a_collapsed_automatic_skeleton_is_refused_in_the_users_terms(hero, tmp_path):
+    """Two joints of a bone at the same point (here pinned so; noise on a thin limb did it):
+    the message says what happened to the skeleton and how to help, not which bone is short."""
+    hints = tmp_path / "hints.pp"
+    x, y, z = map(float, hero.joints["r_elbow"])
+    rows = "".join(
+        f'<point x="{x!r}" y="{y!r}" z="{z!r}" name="{n}" active="1"/>'
+        for n in ("r_shoulder", "r_elbow")
+    )
+    hints.write_text(f"<!DOCTYPE PickedPoints><PickedPoints>{rows}</PickedPoints>")
+    ms = mesh_set(hero)
+    before = ms.current_mesh().vertex_matrix().copy()
+    with pytest.raises(pymeshlab.PyMeshLabException) as error:
+        apply(ms, skeleton_hints=str(hints))
+    message = str(error.value)
+    assert (
+        'the automatic skeleton collapsed: joints "r_shoulder" and "r_elbow" of the biped came '
+        "out at the same point" in message
+    )
+    assert "smooth or repair the mesh" in message
+    assert "skeleton_hints" in message
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), before)
+
+
+def test_a_noisy_armadillo_keeps_every_bone(tmp_path):
+    """1% Gaussian noise (of the height) on the Armadillo once put its elbow on its shoulder
+    ("bone r_upper_arm has zero length"): the arm's bend is never its start now."""
+    armadillo = cgal("armadillo")
+    vertices, faces = arrays(armadillo)
+    height = np.ptp(vertices, axis=0).max()
+    noisy = vertices + np.random.default_rng(8).normal(0, 0.01 * height, vertices.shape)
+    ms = mesh_set(armadillo)
+    custom(ms, noisy, faces)
+    saved = tmp_path / "noisy.skeleton.json"
+    report = apply(ms, save_skeleton_file=str(saved))
+    assert report["skeleton_embedded"]
+    assert np.isfinite(ms.current_mesh().vertex_matrix()).all()
+    joints = json.loads(saved.read_text())["joints"]
+    upper_arm = np.linalg.norm(np.subtract(joints["r_elbow"], joints["r_shoulder"]))
+    assert upper_arm > 0.05 * height
+
+
+def test_an_automatic_skeleton_gone_astray_is_refused_in_the_users_terms():
+    """2% noise on CGAL's cow (a case of the fuzz corpus) once sent a hip joint far outside the
+    mesh, refused as if a skeleton file belonged to another mesh: now it says what happened."""
+    cow = cgal("cow")
+    vertices, faces = arrays(cow)
+    noisy, _, _ = fuzz.mutate(vertices, faces, fuzz.Case("cow", "noise", 2.0))
+    ms = mesh_set(cow)
+    custom(ms, noisy, faces)
+    with pytest.raises(pymeshlab.PyMeshLabException) as error:
+        apply(ms)
+    message = str(error.value)
+    assert 'the automatic skeleton went astray: its joint "l_hip" of the' in message
+    assert "came out far outside the mesh" in message
+    assert "skeleton_hints" in message
+    assert np.array_equal(ms.current_mesh().vertex_matrix(), noisy)
