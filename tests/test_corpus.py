@@ -61,6 +61,27 @@ def test_pymeshlab_reads_each_file_as_it_was_written(character: corpus.Character
     assert has_uv
 
 
+@pytest.mark.parametrize(
+    "character", [c for c in corpus.CHARACTERS if c.source == "pmd"], ids=lambda c: c.name
+)
+def test_an_animal_stands_in_its_bind_pose_as_modelled(character: corpus.Character):
+    """0 A.D.'s animals as read from their PMD: on the ground plane (y = 0; the boar's hooves
+    4% of its height above it) with +Y up, mirrored left to right across x = 0, closed once the
+    seam copies are welded but for a few open edges (the pig's 27, 6% of its edges, the most)."""
+    vertices, faces, _ = loaded(character)
+    low, high = vertices.min(axis=0), vertices.max(axis=0)
+    size = high - low
+    assert abs(low[1]) <= 0.05 * size[1], "the feet on the ground"
+    assert abs(low[0] + high[0]) <= 0.01 * size[0], "left and right mirrored"
+    assert size[1] > size[0], "standing, not lying on a side"
+    _, welded = np.unique(vertices, axis=0, return_inverse=True)
+    corners = welded.ravel()[faces]
+    edges = np.sort(corners[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    _, uses = np.unique(edges, axis=0, return_counts=True)
+    assert (uses == 1).sum() <= 0.1 * len(uses), "closed but for a few open edges"
+    assert len(np.unique(vertices, axis=0)) < len(vertices), "UV seams as duplicated vertices"
+
+
 def test_a_box_figure_keeps_a_vertex_per_corner_of_each_side():
     (player,) = (c for c in corpus.CHARACTERS if c.name == "minetest_player")
     vertices = loaded(player)[0]

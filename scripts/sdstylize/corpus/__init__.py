@@ -23,6 +23,9 @@ class Package:
     name: str
     version: str
     sha256: str
+    archive: str | None = None
+    """A zip in the package too big to keep (0 A.D.'s 3.2 GB public.zip): the set-up extracts it
+    once, keeps only the members the corpus reads, and deletes it and the package."""
 
 
 MEGAGLEST = Package(
@@ -41,7 +44,13 @@ MINETEST = Package(
 UFOAI = Package(
     "ufoai-data", "2.5-2", "de889e5fe78c054724c3fa584e26591362f3e479488e92c9788ce1cd68b6ac22"
 )
-PACKAGES = (MEGAGLEST, OPENARENA, MINETEST, UFOAI)
+ZERO_AD = Package(
+    "0ad-data",
+    "0.0.26-1",
+    "53745ae74d05bccf6783400fa98f3932b21729ab9d2e86151aa2c331c3455178",
+    "usr/share/games/0ad/mods/public/public.zip",
+)
+PACKAGES = (MEGAGLEST, OPENARENA, MINETEST, UFOAI, ZERO_AD)
 
 _UNITS = "usr/share/games/megaglest/techs/megapack/factions"
 _PLAYER_API = "usr/share/games/minetest/games/minetest_game/mods/player_api/models"
@@ -57,7 +66,7 @@ class Character:
     package: str
     members: tuple[str, ...]
     """Paths in the package (a pk3 member after "!")."""
-    source: Literal["g3d", "md3", "b3d", "md2"]
+    source: Literal["g3d", "md3", "b3d", "md2", "pmd"]
     frame: str
     template: Template
     up: str
@@ -89,6 +98,16 @@ def _ufo(name: str, folder: str, body: str, textures: tuple[str, str]) -> Charac
     members = tuple(f"{_UFO_MODELS}/{folder}/{f}" for f in files)
     frame = "stand0 (.anm), head 0 on tag_head"
     return Character(name, UFOAI.name, members, "md2", frame, "biped", "+Z", "ply")
+
+
+def _animal(name: str, mesh: str, texture: str, fmt="ply") -> Character:
+    """A 0 A.D. animal: its skeletal mesh and the colour texture its actor (art/actors/fauna)
+    names, both as the game's cache stores them in public.zip."""
+    members = (
+        f"{ZERO_AD.archive}!art/meshes/skeletal/{mesh}.dae.cached.pmd",
+        f"{ZERO_AD.archive}!art/textures/skins/skeletal/{texture}.cached.dds",
+    )
+    return Character(name, ZERO_AD.name, members, "pmd", "bind pose", "quadruped", "+Y", fmt)
 
 
 CHARACTERS: tuple[Character, ...] = (
@@ -129,6 +148,16 @@ CHARACTERS: tuple[Character, ...] = (
     _unit("roman_cavalry", "romans", "cavalry", "calvary_idle1", "quadruped"),
     _unit("tribune", "romans", "tribune", "tribune_idle", "quadruped"),
     _unit("flying_valkyrie", "norsemen", "flying_valkyrie", "flyingvalkyrie_standing", "quadruped"),
+    _animal("fox", "fox", "animal_fox_red.png", "obj"),
+    _animal("pig", "pig", "animal_pig_01.png"),
+    _animal("boar", "animal_boar", "animal_boar_01.png"),
+    _animal("donkey", "donkey", "animal_donkey.dds"),
+    _animal("horse", "horse_celtic", "horse_brown.png"),
+    _animal("lion", "animal_lion", "animal_lion.png"),
+    _animal("rhino", "rhino", "animal_rhino.png"),
+    _animal("african_elephant", "elephant_african_bush", "animal-elephant-base.dds"),
+    _animal("camel", "camel", "animal_camel_a.png"),
+    _animal("giraffe", "giraffe_adult", "animal_giraffe.png", "obj"),
 )
 
 

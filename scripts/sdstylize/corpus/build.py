@@ -1,11 +1,12 @@
 """Converts the corpus characters from the extracted Debian packages: `python -m
 sdstylize.corpus.build SOURCE OUT`, SOURCE holding one folder per package (its files as
-dpkg-deb extracts them). Writes OUT/NAME.ply or NAME.obj (+ .mtl), the textures as PNG, and
-OUT/manifest.json.
+dpkg-deb extracts them; a Package.archive as `keep` reduced it to the members the corpus
+reads). Writes OUT/NAME.ply or NAME.obj (+ .mtl), the textures as PNG, and OUT/manifest.json.
 
 The files are written as game exporters write them: one vertex per (position, texture
 coordinate) the game stores, so UV seams are duplicated vertices; each part (a G3D mesh, an
-MD3 surface, a B3D mesh) is its own set of vertices. Positions are the game's float32 values.
+MD3 surface, a B3D or PMD mesh) is its own set of vertices. Positions are the game's float32
+values.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
-from . import CHARACTERS, PACKAGES, Character, b3d, g3d, manifest, md2, md3
+from . import CHARACTERS, PACKAGES, Character, b3d, g3d, manifest, md2, md3, pmd
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,19 @@ def _md2_parts(source: Path, character: Character) -> list[Part]:
     ]
 
 
-READERS = {"g3d": _g3d_parts, "md3": _md3_parts, "b3d": _b3d_parts, "md2": _md2_parts}
+def _pmd_parts(source: Path, character: Character) -> list[Part]:
+    model, texture = (_member(source, character, m) for m in character.members)
+    mesh = pmd.read(model, character.members[0])
+    return [Part("body", mesh.vertices, mesh.uv, mesh.faces, texture)]
+
+
+READERS = {
+    "g3d": _g3d_parts,
+    "md3": _md3_parts,
+    "b3d": _b3d_parts,
+    "md2": _md2_parts,
+    "pmd": _pmd_parts,
+}
 
 
 def _png(image: bytes, path: Path) -> None:
@@ -190,16 +203,45 @@ def members(package: str) -> list[str]:
     return sorted(f"./{m}" for m in wanted)
 
 
+def _archive_members(package: str) -> list[str]:
+    """The members of `package`'s archive (Package.archive) the characters read."""
+    (archive,) = (p.archive for p in PACKAGES if p.name == package)
+    wanted = (m.partition("!") for c in CHARACTERS if c.package == package for m in c.members)
+    return sorted({inner for path, _, inner in wanted if path == archive})
+
+
+def kept(package: str, path: Path) -> bool:
+    """Whether `path`, the zip `keep` wrote, holds every member of the archive the corpus reads."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return set(_archive_members(package)) <= set(archive.namelist())
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+def keep(package: str, archive: Path, out: Path) -> None:
+    """Copies the members of `package`'s archive the corpus reads into the zip `out`."""
+    with zipfile.ZipFile(archive) as big, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as small:
+        for member in _archive_members(package):
+            small.writestr(member, big.read(member))
+
+
 def main(argv: list[str]) -> None:
     if argv == ["--packages"]:
-        print("\n".join(f"{p.name} {p.version} {p.sha256}" for p in PACKAGES))
+        print("\n".join(f"{p.name} {p.version} {p.sha256} {p.archive or '-'}" for p in PACKAGES))
         return
     if len(argv) == 2 and argv[0] == "--members":
         print("\n".join(members(argv[1])))
         return
+    if len(argv) == 3 and argv[0] == "--kept":
+        sys.exit(0 if kept(argv[1], Path(argv[2])) else 1)
+    if len(argv) == 4 and argv[0] == "--keep":
+        keep(argv[1], Path(argv[2]), Path(argv[3]))
+        return
     if len(argv) != 2:
         sys.exit(
-            "usage: python -m sdstylize.corpus.build SOURCE OUT | --members PACKAGE | --packages"
+            "usage: python -m sdstylize.corpus.build SOURCE OUT | --packages | --members PACKAGE"
+            " | --kept PACKAGE ZIP | --keep PACKAGE ARCHIVE ZIP"
         )
     source, out = map(Path, argv)
     out.mkdir(parents=True, exist_ok=True)
