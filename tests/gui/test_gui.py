@@ -658,3 +658,57 @@ def test_the_blank_check_catches_a_blank_picture(tmp_path: Path) -> None:
     Image.new("RGB", (64, 64), (40, 40, 40)).save(blank)
     with pytest.raises(GuiError, match="looks blank"):
         assert_not_blank(blank)
+
+
+def seam_split_obj(path: Path) -> Path:
+    """The humanoid as a game export writes it: cut into UV charts, every chart with its own copy
+    of the vertices on its border (distinct `v` lines at one position) and its own `vt`s."""
+    original = vertices(HUMANOID)
+    meshes = pymeshlab.MeshSet()
+    meshes.load_new_mesh(str(HUMANOID))
+    faces = meshes.current_mesh().face_matrix()
+    # Charts: the faces on either side of the body's plane of symmetry, and above or below
+    # the waist; each copies the vertices it shares with another.
+    centroid = original[faces].mean(axis=1)
+    chart = (centroid[:, 0] > 0).astype(int) + 2 * (centroid[:, 1] > 0.9)
+    points, uvs, rows = [], [], []
+    copy: dict[tuple[int, int], int] = {}
+    for f, face in enumerate(faces):
+        row = []
+        for v in face:
+            key = (int(v), int(chart[f]))
+            if key not in copy:
+                copy[key] = len(points)
+                points.append(original[v])
+                uvs.append((0.25 * chart[f] + 0.2 * original[v][0] % 0.2, original[v][1] / 2))
+            row.append(copy[key] + 1)
+        rows.append(row)
+    lines = [f"v {p[0]:.9g} {p[1]:.9g} {p[2]:.9g}" for p in points]
+    lines += [f"vt {u:.6f} {w:.6f}" for u, w in uvs]
+    lines += [f"f {a}/{a} {b}/{b} {c}/{c}" for a, b, c in rows]
+    path.write_text("\n".join(lines) + "\n")
+    assert len(points) > len(original)
+    return path
+
+
+def test_a_seam_split_obj_comes_out_without_cracks(
+    start_meshlab: StartMeshLab, tmp_path: Path
+) -> None:
+    """A user opens an OBJ with UV seams in MeshLab and applies the filter at its defaults:
+    every copy of a seam vertex lands at one position (no crack), the count and order kept."""
+    mesh = seam_split_obj(tmp_path / "seams.obj")
+    before = vertices(mesh)
+    meshlab = start_meshlab(mesh)
+    open_dialog(meshlab)
+    apply(meshlab)
+    meshlab.click(meshlab.dialog_buttons(dialog(meshlab))["Close"])
+    wait_for("the dialog to close", lambda: meshlab.window("SD Stylization") is None)
+    meshlab.screenshot("seams")
+    after = vertices(meshlab.export_mesh(tmp_path / "seams_result.ply"))
+    assert after.shape == before.shape
+    height = np.ptp(after[:, 1])
+    assert height < 0.8 * np.ptp(before[:, 1]), "the character did not become SD"
+    _, first, copies = np.unique(before, axis=0, return_index=True, return_inverse=True)
+    assert len(first) < len(before), "the file has no seams"
+    crack = np.abs(after - after[first][copies.ravel()]).max()
+    assert crack <= 1e-6 * height, crack
