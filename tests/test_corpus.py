@@ -18,7 +18,8 @@ TARGET = 0.9
 """The share of the corpus that must come out clean (issue 9)."""
 CLEAN = {
     "sarge", "mummy", "indian_archer", "shaman", "battlemage", "princess", "roman_general",
-    "ufo_soldier", "taman", "ortnok", "shevaar", "bull", "sheep",
+    "ufo_soldier", "taman", "ortnok", "shevaar", "bull", "sheep", "wild_sow", "horse", "lion",
+    "camel",
 }  # fmt: skip
 """The characters clean today (make corpus): a change that breaks one is a regression."""
 
