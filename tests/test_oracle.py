@@ -279,7 +279,10 @@ def test_eq1_holds_for_the_target_skeleton(
     assert rho_h == pytest.approx(head, rel=1e-13)
     assert rho_bf == pytest.approx(body_to_feet or input_rho_bf, rel=1e-13)
     assert delta == pytest.approx(body_width, rel=1e-13)
-    assert target.target_width == pytest.approx(target.r[0] * width, rel=1e-13)
+    # R_j: the width scale of Eq. 1's third line, at most twice the bone's own length scale.
+    across = np.minimum(target.target_width / width, 2.0 * target.k)
+    expected = np.where(skeleton.labels == "H", 1.0, across)
+    np.testing.assert_allclose(target.r, expected, rtol=1e-13)
     lengths = target.skeleton.lengths
     mirror = [skeleton.index(b.mirror) for b in skeleton.bones]
     np.testing.assert_allclose(lengths, lengths[mirror], rtol=1e-13)
