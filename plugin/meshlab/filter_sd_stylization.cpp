@@ -412,7 +412,9 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       {"connected_components", d.component_count},
       {"non_manifold_edges", d.non_manifold_edge_count},
       {"boundary_edges", d.boundary_edge_count},
-      {"degenerate_faces", d.degenerate_face_count},
+      // Faces with a repeated corner (once welded) are left out; so are repeats of a triangle.
+      {"degenerate_faces", d.degenerate_face_count + welded->collapsed_faces},
+      {"repeated_faces", welded->repeated_faces},
       {"unreferenced_vertices", d.unreferenced_vertex_count},
       {"hidden_vertices", stylizer.hidden_vertex_count()},
       {"emphasis_without_selection",

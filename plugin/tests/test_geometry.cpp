@@ -199,7 +199,7 @@ TEST(WeldVertices, KeepsAMeshWithoutCopiesAsItIs) {
   const test::Mesh m = test::icosphere(2);
   const WeldedMesh w = weld_vertices(m.V, m.F);
   EXPECT_EQ(w.merged_vertices, 0);
-  EXPECT_EQ(w.dropped_faces, 0);
+  EXPECT_EQ(w.collapsed_faces + w.repeated_faces, 0);
   EXPECT_TRUE(w.V == m.V);
   EXPECT_TRUE(w.F == m.F);
   for (Eigen::Index i = 0; i < m.V.rows(); ++i) EXPECT_EQ(w.welded_of[i], i);
@@ -272,7 +272,8 @@ TEST(WeldVertices, DropsCollapsedAndRepeatedFaces) {
   doubled.F.bottomRows(1) << 0, 0, 1;
   const WeldedMesh w = weld_vertices(doubled.V, doubled.F);
   EXPECT_TRUE(w.F == m.F);
-  EXPECT_EQ(w.dropped_faces, m.F.rows() + 1);
+  EXPECT_EQ(w.repeated_faces, m.F.rows());
+  EXPECT_EQ(w.collapsed_faces, 1);
 }
 
 TEST(WeldVertices, MergesMarksAndImportanceOverCopies) {

@@ -118,7 +118,8 @@ WeldedMesh weld_vertices(const Vertices& V, const Faces& F, double tolerance) {
   std::vector<std::array<int, 3>> faces;
   for (int f : kept)
     faces.push_back({w.welded_of[F(f, 0)], w.welded_of[F(f, 1)], w.welded_of[F(f, 2)]});
-  w.dropped_faces = static_cast<int>(F.rows() - faces.size());
+  w.collapsed_faces = static_cast<int>(F.rows() - triangles.size());
+  w.repeated_faces = static_cast<int>(triangles.size() - faces.size());
   w.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
   for (size_t f = 0; f < faces.size(); ++f)
     w.F.row(static_cast<Eigen::Index>(f)) << faces[f][0], faces[f][1], faces[f][2];

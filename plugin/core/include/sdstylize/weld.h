@@ -18,7 +18,8 @@ struct WeldedMesh {
                               // (a repeated index) and repeats of one triangle (either winding)
   Eigen::VectorXi welded_of;  // caller's vertex -> row of V
   int merged_vertices = 0;    // caller's vertices that became a copy of an earlier one
-  int dropped_faces = 0;      // caller's faces left out of F
+  int collapsed_faces = 0;    // caller's faces left out of F: a repeated corner once welded
+  int repeated_faces = 0;     // and repeats of a triangle kept once
 
   /// Per-welded-vertex values (rows) spread back to the caller's vertices: every copy of a
   /// position gets bit-identical rows.
