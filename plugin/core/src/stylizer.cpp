@@ -266,7 +266,7 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
 }
 
 int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
-  constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most
+  constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most, or stiffened
   const Faces& F = setup_.F;
   const int n = static_cast<int>(X.rows());
   std::vector<char> flipped(F.rows());
@@ -292,11 +292,23 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   // extreme proportions): keep the best solution seen.
   Eigen::MatrixXd best = X;
   int fewest = initially;
-  Eigen::VectorXd cut = Eigen::VectorXd::Zero(n);  // smoothing weight removed per vertex
+  Eigen::VectorXd cut = Eigen::VectorXd::Zero(n);  // smoothing weight removed (< 0: added)
   std::vector<int> local(n, -1), members;
-  for (int round = 0; round < kRounds && !faces.empty(); ++round) {
+  for (int round = 0; round < 2 * kRounds && !faces.empty(); ++round) {
+    // Where cutting the smoothing leaves folds, the targets themselves fold (two bones' maps
+    // blended too steeply, on coarse meshes whose smoothing is all but gone): start again
+    // from the best solution and stiffen the region instead, by 4^step times its data weight.
+    const bool stiffen = round >= kRounds;
+    const int step = stiffen ? round - kRounds : round;
+    if (round == kRounds) {
+      X = best;
+      faces = inverted();
+      cut.setZero();
+      for (int i : members) local[i] = -1;
+      members.clear();
+    }
     // Grow a region around the folds, two rings farther each round (on a dense mesh the
-    // smoothing spans more rings), and cut the smoothing there by 4x.
+    // smoothing spans more rings), and cut (or stiffen) the smoothing there by 4x.
     std::vector<char> grown(n, 0);
     std::vector<int> frontier, all;
     for (int f : faces)
@@ -306,7 +318,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
           frontier.push_back(F(f, c));
         }
     all = frontier;
-    for (int ring = 0; ring < 2 * (round + 1); ++ring) {
+    for (int ring = 0; ring < 2 * (step + 1); ++ring) {
       std::vector<int> next;
       for (int i : frontier)
         for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
@@ -318,7 +330,10 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
       frontier.swap(next);
     }
     for (int i : all) {
-      cut[i] += 0.75 * (smooth_[i] - cut[i]);
+      if (stiffen)
+        cut[i] = -data_[i] * std::pow(4.0, step);
+      else
+        cut[i] += 0.75 * (smooth_[i] - cut[i]);
       if (local[i] < 0) {
         local[i] = static_cast<int>(members.size());
         members.push_back(i);
@@ -331,7 +346,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
       for (SparseMatrix::InnerIterator it(A_, members[r]); it; ++it)  // A is symmetric
         t.emplace_back(r, static_cast<int>(it.row()), it.value());
     for (int q : members) {
-      if (!(cut[q] > 0)) continue;
+      if (cut[q] == 0) continue;
       for (SparseMatrix::InnerIterator i(Lt_, q); i; ++i) {  // row q of L
         const int r = local[i.row()];
         if (r < 0) continue;

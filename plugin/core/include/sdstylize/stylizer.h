@@ -116,8 +116,11 @@ class Stylizer {
  private:
   /// Where the solve leaves folds (smoothing collapses slits thinner than its length, such as a
   /// camel's closed mouth), cuts the smoothing around them by 4x and solves that region again
-  /// with the rest fixed, until it is fold-free or the smoothing is nearly gone there. The
-  /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
+  /// with the rest fixed, until it is fold-free or the smoothing is nearly gone there. Folds
+  /// that outlast the cut are in the targets themselves (two bones' maps blended too steeply,
+  /// on coarse meshes whose smoothing is all but gone): then the region is stiffened instead,
+  /// by 4x more smoothing each round. The global factorization is untouched, so a re-solve
+  /// stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
 
   StylizeSetup setup_;
