@@ -60,3 +60,20 @@ gui: setup
 
 test-gui: setup
 	$(PY) -m pytest -q -m gui tests/gui
+
+# --- The binary wheel (issue #12) ----------------------------------------------------------------
+# `make wheel` builds build/dist/sdstylize-*.whl (scripts/wheel/build.py: pip wheel, then
+# auditwheel repair); `make sdist` build/dist/sdstylize-*.tar.gz, which carries the MeshLab
+# headers (scripts/wheel/meshlab_headers.py). `make test-wheel` (part of `make test`, through
+# tests/test_wheel.py) installs the wheel into a fresh venv and uses it there.
+.PHONY: wheel sdist test-wheel
+
+wheel: setup
+	$(PY) scripts/wheel/build.py --out build/dist
+
+sdist: setup
+	$(PY) scripts/wheel/meshlab_headers.py
+	$(PY) -m build --sdist --outdir build/dist
+
+test-wheel: setup
+	$(PY) -m pytest -q tests/test_wheel.py

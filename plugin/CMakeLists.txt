@@ -42,5 +42,17 @@ if(SDSTYLIZE_TESTS)
   add_subdirectory(tests)
 endif()
 if(SDSTYLIZE_MESHLAB_PLUGIN)
+  include(cmake/meshlab_sdk.cmake)
   add_subdirectory(meshlab)
+endif()
+
+# The Python wheel (pyproject.toml, scikit-build-core): the plugin goes into the sdstylize
+# package and finds libmeshlab-common.so and Qt in the pymeshlab installed beside it
+# (site-packages/pymeshlab/lib), whatever the path of the build machine.
+if(SKBUILD AND SDSTYLIZE_MESHLAB_PLUGIN)
+  set_target_properties(filter_sd_stylization PROPERTIES
+    SKIP_BUILD_RPATH OFF
+    BUILD_WITH_INSTALL_RPATH ON
+    INSTALL_RPATH "$ORIGIN/../../pymeshlab/lib")
+  install(TARGETS filter_sd_stylization LIBRARY DESTINATION sdstylize/plugins)
 endif()

@@ -1,10 +1,6 @@
 # The MeshLab filter plugin: headers from a MeshLab 2025.07 source tree, linked against the
-# double-precision libmeshlab-common.so that pymeshlab 2025.7.post1 ships.
-set(MESHLAB_SOURCE_DIR "" CACHE PATH "MeshLab 2025.07 source tree (with src/common and src/vcglib)")
-set(PYMESHLAB_LIB_DIR "" CACHE PATH "Folder holding pymeshlab's libmeshlab-common.so")
-if(NOT EXISTS "${MESHLAB_SOURCE_DIR}/src/common/plugins/interfaces/filter_plugin.h")
-  message(FATAL_ERROR "MESHLAB_SOURCE_DIR=${MESHLAB_SOURCE_DIR} is not a MeshLab 2025.07 source tree")
-endif()
+# double-precision libmeshlab-common.so that pymeshlab 2025.7.post1 ships
+# (MESHLAB_SOURCE_DIR and PYMESHLAB_LIB_DIR: ../cmake/meshlab_sdk.cmake).
 find_library(MESHLAB_COMMON_LIBRARY meshlab-common PATHS "${PYMESHLAB_LIB_DIR}" NO_DEFAULT_PATH REQUIRED)
 
 find_package(Qt5 5.15 REQUIRED COMPONENTS Core Gui Widgets OpenGL Xml)

@@ -11,13 +11,14 @@ error.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import batch, meshio, mlx, sweep
+from . import batch, meshio, mlx, plugin_origin, sweep
 from .marks import (
     BoxMarks,
     ColorMarks,
@@ -52,6 +53,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+class _VersionAction(argparse.Action):
+    """--version: the package's version and the plugin it loads (which one, from where)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
+        kwargs.update(nargs=0, default=argparse.SUPPRESS)
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: Any) -> None:
+        try:
+            version = importlib.metadata.version("sdstylize")
+        except importlib.metadata.PackageNotFoundError:
+            version = "(not installed)"
+        try:
+            origin, path = plugin_origin()
+            plugin = f"plugin from {origin}: {path}"
+        except FileNotFoundError as error:
+            plugin = str(error)
+        print(f"sdstylize {version}\n{plugin}")
+        parser.exit()
+
+
 def _single_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sdstylize",
@@ -70,6 +92,12 @@ def _single_parser() -> argparse.ArgumentParser:
         "fix it by hand if need be, and reuse it with --skeleton (or put it beside the mesh\n"
         "as IN-STEM.skeleton.json). When no template fits plausibly, the filter says so:\n"
         "pin some joints with --skeleton-hints, or set --template or --up-axis.",
+    )
+    parser.add_argument(
+        "--version",
+        action=_VersionAction,
+        help="print the version and the plugin that runs (the installed package's, else the "
+        "build tree's), then exit",
     )
     parser.add_argument("input", type=Path, help="the mesh (any format pymeshlab reads)")
     parser.add_argument(

@@ -21,7 +21,8 @@ if [[ ! -x .venv/bin/python || ! -f $stamp || "$(cat "$stamp")" != "$want" ]]; t
   [[ -x .venv/bin/python ]] || "$python" -m venv .venv
   .venv/bin/python -m pip install -q --upgrade pip
   .venv/bin/python -m pip install -q -r scripts/setup/requirements.txt
-  .venv/bin/python -m pip install -q --no-deps -e .
+  # Editable: no CMake here (pyproject.toml), the package loads build/plugin/plugins below.
+  .venv/bin/python -m pip install -q --no-deps --no-build-isolation -e .
   echo "$want" >"$stamp"
 fi
 PY=$root/.venv/bin/python
