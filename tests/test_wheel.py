@@ -49,6 +49,16 @@ def clean_env(venv: Path) -> dict[str, str]:
     return env
 
 
+def hidden(folders: list[Path], command: list[str]) -> list[str]:
+    """`command` run where `folders` look empty (a private mount namespace, tmpfs over each),
+    when this machine allows it (root, or user namespaces); else `command` as it is, and only
+    the check of what the process mapped tells that it used none of them."""
+    if subprocess.run(["unshare", "-rm", "true"], capture_output=True).returncode:
+        return command
+    mounts = " && ".join(f"mount -t tmpfs none '{f}'" for f in folders if f.is_dir())
+    return ["unshare", "-rm", "sh", "-c", f'{mounts} && exec "$@"', "sh", *command]
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The wheel of this tree, as `make wheel` builds it (build/wheel keeps the CMake build)."""
@@ -180,8 +190,10 @@ def test_installed_wheel_runs_the_filter_its_script_and_its_command(
     work = tmp_path / "work"
     work.mkdir()
     shutil.copy(REPO / "tests" / "wheel_smoke.py", tmp_path / "wheel_smoke.py")
+    smoke = [str(venv / "bin" / "python"), "wheel_smoke.py", str(work)]
+    cache = Path.home() / ".cache" / "sdstylize"
     run = subprocess.run(
-        [venv / "bin" / "python", "wheel_smoke.py", str(work)],
+        hidden([REPO, cache], smoke),
         cwd=tmp_path,
         env=clean_env(venv),
         capture_output=True,
@@ -198,7 +210,6 @@ def test_installed_wheel_runs_the_filter_its_script_and_its_command(
     assert "plugin from the installed package" in seen["version"]
     assert Path(seen["mlx"]) == packages / "sdstylize" / "filters.mlx"
     # Nothing of this tree or of the set-up's cache is loaded: the wheel is self-sufficient.
-    cache = Path.home() / ".cache" / "sdstylize"
     assert not [
         f
         for f in seen["mapped_files"]
@@ -305,3 +316,25 @@ def test_load_prefers_the_installed_plugin_then_the_build_tree(
     monkeypatch.setenv("SDSTYLIZE_PLUGIN", str(tmp_path / "mine.so"))
     (tmp_path / "mine.so").touch()
     assert sdstylize.plugin_origin() == ("SDSTYLIZE_PLUGIN", tmp_path / "mine.so")
+
+
+@pytest.mark.slow
+def test_a_build_with_no_meshlab_headers_says_where_to_get_them(
+    sdist: Path, tmp_path: Path
+) -> None:
+    with tarfile.open(sdist) as archive:
+        archive.extractall(tmp_path, filter="data")
+    plugin = tmp_path / "sdstylize-0.1.0" / "plugin"
+    shutil.rmtree(plugin / "meshlab-sdk")
+    env = {k: v for k, v in os.environ.items() if k != "MESHLAB_SOURCE_DIR"}
+    env["SDSTYLIZE_CACHE"] = str(tmp_path / "empty-cache")
+    run = subprocess.run(
+        ["cmake", "-S", plugin, "-B", tmp_path / "build", "-DSDSTYLIZE_TESTS=OFF"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert run.returncode != 0
+    message = " ".join(run.stderr.split())
+    for fix in ("scripts/setup/meshlab_source.sh", "without root", "MESHLAB_SOURCE_DIR", "sdist"):
+        assert fix in message, message
