@@ -46,7 +46,7 @@ format:
 	clang-format -i $$(git ls-files 'plugin/*.cpp' 'plugin/*.h')
 
 clean:
-	rm -rf build out
+	rm -rf build out plugin/meshlab-sdk
 
 # --- The MeshLab 2025.07 GUI (issue #5) ----------------------------------------------------------
 # The GUI is built from the cached MeshLab sources against pymeshlab's runtime, once: the build is
