@@ -266,7 +266,7 @@ def test_sdist_builds_the_plugin_with_no_meshlab_tree_around(sdist: Path, tmp_pa
     env = {k: v for k, v in os.environ.items() if k != "MESHLAB_SOURCE_DIR"}
     env["SDSTYLIZE_CACHE"] = str(tmp_path / "empty-cache")  # no Debian MeshLab source there
     build = tmp_path / "build"
-    subprocess.run(
+    configure = subprocess.run(
         [
             "cmake",
             "-S",
@@ -280,10 +280,10 @@ def test_sdist_builds_the_plugin_with_no_meshlab_tree_around(sdist: Path, tmp_pa
         ],
         check=True,
         capture_output=True,
+        text=True,
         env=env,
     )
-    cache = (build / "CMakeCache.txt").read_text()
-    assert f"MESHLAB_SOURCE_DIR:PATH={root / 'plugin' / 'meshlab-sdk'}\n" in cache
+    assert f"MeshLab 2025.07 headers: {root / 'plugin' / 'meshlab-sdk'}\n" in configure.stdout
     # Preprocessing each of the plugin's sources with its real flags reads every header it needs.
     sources = sorted(p.name for p in (root / "plugin" / "meshlab").glob("*.cpp"))
     assert sources

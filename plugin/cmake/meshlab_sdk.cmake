@@ -2,10 +2,12 @@
 # libmeshlab-common.so. Explicit values (-D or the environment) come first.
 #
 # Headers, first found: MESHLAB_SOURCE_DIR (a checkout of MeshLab's tag MeshLab-2025.07 with
-# vcglib); plugin/meshlab-sdk, the header subset an sdist carries; the Debian source that
-# scripts/setup/meshlab_source.sh unpacks into the project's cache.
+# vcglib); the Debian source that scripts/setup/meshlab_source.sh unpacks into the project's
+# cache (the set-up's build uses it too, so ccache serves both); plugin/meshlab-sdk, the header
+# subset an sdist carries. Searched at every configure (not cached), as the build dir may outlive
+# either.
 set(MESHLAB_SOURCE_DIR "$ENV{MESHLAB_SOURCE_DIR}" CACHE PATH
-  "MeshLab 2025.07 source tree (with src/common and src/vcglib)")
+  "MeshLab 2025.07 source tree (with src/common and src/vcglib); empty: searched")
 if(NOT MESHLAB_SOURCE_DIR)
   if(DEFINED ENV{SDSTYLIZE_CACHE})
     set(_sdstylize_cache "$ENV{SDSTYLIZE_CACHE}")
@@ -14,11 +16,9 @@ if(NOT MESHLAB_SOURCE_DIR)
   else()
     set(_sdstylize_cache "$ENV{HOME}/.cache/sdstylize")
   endif()
-  foreach(_tree "${CMAKE_CURRENT_LIST_DIR}/../meshlab-sdk" "${_sdstylize_cache}/meshlab-2025.07")
+  foreach(_tree "${_sdstylize_cache}/meshlab-2025.07" "${CMAKE_CURRENT_LIST_DIR}/../meshlab-sdk")
     if(EXISTS "${_tree}/src/common/plugins/interfaces/filter_plugin.h")
-      get_filename_component(_tree "${_tree}" ABSOLUTE)
-      set(MESHLAB_SOURCE_DIR "${_tree}" CACHE PATH
-        "MeshLab 2025.07 source tree (with src/common and src/vcglib)" FORCE)
+      get_filename_component(MESHLAB_SOURCE_DIR "${_tree}" ABSOLUTE)
       break()
     endif()
   endforeach()
@@ -31,6 +31,7 @@ if(NOT EXISTS "${MESHLAB_SOURCE_DIR}/src/common/plugins/interfaces/filter_plugin
     "checkout of MeshLab's tag MeshLab-2025.07 with its vcglib submodule, or build from the "
     "sdist (it carries the headers).")
 endif()
+message(STATUS "MeshLab 2025.07 headers: ${MESHLAB_SOURCE_DIR}")
 
 # pymeshlab's runtime: asked of the Python that builds (scikit-build-core's build environment
 # holds pymeshlab, build.requires in pyproject.toml), without importing it. Asked again when the
