@@ -46,6 +46,9 @@ def tool_env() -> dict[str, str]:
     if shutil.which("ccache") and "CMAKE_CXX_COMPILER_LAUNCHER" not in env:
         cache = env.get("SDSTYLIZE_CACHE") or Path.home() / ".cache" / "sdstylize"
         env["CMAKE_CXX_COMPILER_LAUNCHER"] = "ccache"
+        # scikit-build-core would name Python's compiler (g++), the set-up's CMake names c++:
+        # the same compiler, but ccache shares objects only between identical commands.
+        env.setdefault("CXX", "c++")
         env.setdefault("CCACHE_DIR", str(Path(cache) / "ccache"))
         # An sdist builds in a fresh temporary folder: paths relative to it hit the cache.
         env.setdefault("CCACHE_BASEDIR", tempfile.gettempdir())
