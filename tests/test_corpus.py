@@ -17,9 +17,9 @@ from sdstylize import corpus, quality
 TARGET = 0.9
 """The share of the corpus that must come out clean (issue 9)."""
 CLEAN = {
-    "sarge", "mummy", "indian_archer", "shaman", "battlemage", "princess", "roman_general",
-    "ufo_soldier", "taman", "ortnok", "shevaar", "bull", "sheep", "wild_sow", "horse", "lion",
-    "camel",
+    "battlemage", "bull", "camel", "donkey", "fox", "giraffe", "horse", "indian_archer", "lion",
+    "mummy", "ortnok", "princess", "roman_general", "sarge", "shaman", "sheep", "shevaar", "taman",
+    "ufo_soldier", "wild_sow",
 }  # fmt: skip
 """The characters clean today (make corpus): a change that breaks one is a regression."""
 
