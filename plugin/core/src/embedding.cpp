@@ -195,10 +195,12 @@ Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptio
   }
   for (const auto& [name, at] : options.pinned)
     result.skeleton.joints.row(result.skeleton.layout->joint_index(name)) = at.transpose();
-  check_embedded(result.skeleton, V, options.pinned);
   result.timings.placement = seconds_since(t0);
 
   result.cost = best.cost;
+  // An implausible fit without hints is refused by its cost, which says more.
+  if (result.plausible() || !options.pinned.empty())
+    check_embedded(result.skeleton, V, options.pinned);
   result.cost_terms = best.terms;
   result.up = axis_name(best.up);
   result.facing = axis_name(facing);
