@@ -25,7 +25,7 @@ test-sanitize: setup
 fuzz: setup
 	$(PY) tests/fuzz.py --json build/fuzz/results.json
 
-bench: setup fuzz
+bench: setup fuzz test-sanitize
 	$(PY) bench/run.py
 	$(PY) bench/proxy.py
 	$(PY) bench/embedding_accuracy.py --out bench/embedding.md
