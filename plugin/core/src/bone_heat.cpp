@@ -102,7 +102,8 @@ BoneVisibility bone_visibility(const Vertices& V, const Faces& F, const Skeleton
     }
     // A vertex whose nearest point is the head joint, shared by the head bone and the neck, is
     // the back of the skull (a quadruped's ears, behind its head joint): it is the head's.
-    if (mask & (1u << head)) mask = 1u << head;
+    // (A layout without a head bone has head -1.)
+    if (head >= 0 && (mask & (1u << head))) mask = 1u << head;
     visible_mask[i] = mask;
     visible_distance[i] = std::max(best, min_distance);
   }
