@@ -123,9 +123,9 @@ RichParameterList FilterSDStylizationPlugin::initParameterList(const QAction*, c
   list.addParam(*ranged_float(
       "head_proportion", p.head, 0.0, 5.0, "Head proportion (height / head)",
       "rho_H: the character's height divided by its head length, in [1.5, 5]. Lower gives a "
-      "bigger head: 2 to 3 is classic SD, 1.5 extreme (an adult is about 7). 0 (the default): "
-      "an SD head on any character, 2.5, or the character's own proportion divided by 2 when "
-      "it is already near 2.5 (long-snouted animals, big-headed cartoons)."));
+      "bigger head: 2 to 3 is classic SD, 1.5 extreme (an adult is about 7). 0 means an SD "
+      "head on any character (the default): 2.5, or the character's own proportion divided by "
+      "2 when it is already near 2.5 (long-snouted animals, big-headed cartoons)."));
   list.addParam(*ranged_float(
       "body_to_feet_proportion", p.body_to_feet, 0.0, 5.0, "Body-to-feet proportion",
       "rho_BF: body (torso and neck) length divided by leg length, in [0.3, 5]. Higher gives a "

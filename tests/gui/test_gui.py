@@ -505,6 +505,9 @@ def test_live_preview_re_solves_from_the_saved_mesh(
     meshlab.replace_text(
         editor(meshlab, parameters, "skeleton_file", "QLineEdit"), str(ARMADILLO_SKELETON)
     )
+    # From the classic 2.5: the slider's steps right of the default 0 (the SD head) are below
+    # the range's 1.5, which the filter refuses.
+    meshlab.replace_text(editor(meshlab, parameters, "head_proportion", "QLineEdit"), "2.5")
     meshlab.toggle(dialog(meshlab).one("QCheckBox", "Preview"))
     wait_for("the first preview", lambda: applied(meshlab) == 1, timeout=120)
     first = meshlab.log_text()
@@ -595,6 +598,9 @@ def test_preview_ends_on_the_typed_value(
     meshlab.replace_text(
         editor(meshlab, parameters, "skeleton_file", "QLineEdit"), str(ARMADILLO_SKELETON)
     )
+    # From the classic 2.5: the slider's steps right of the default 0 (the SD head) are below
+    # the range's 1.5, which the filter refuses.
+    meshlab.replace_text(editor(meshlab, parameters, "head_proportion", "QLineEdit"), "2.5")
     meshlab.toggle(dialog(meshlab).one("QCheckBox", "Preview"))
     wait_for("the first preview", lambda: applied(meshlab) == 1, timeout=120)
     for value in ("3.25", "2.5", "3.25", "2.5"):
