@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
+from readme import update_section
 from sdstylize import corpus, pictures, quality, render
 
 REPO = Path(__file__).resolve().parents[1]
@@ -126,15 +127,6 @@ def cells(character: corpus.Character, run: quality.Run) -> list[np.ndarray]:
     ]
 
 
-def update_readme(markdown: str) -> None:
-    readme = REPO / "README.md"
-    text = readme.read_text()
-    if README_BEGIN in text and README_END in text:
-        head, rest = text.split(README_BEGIN, 1)
-        _, tail = rest.split(README_END, 1)
-        readme.write_text(f"{head}{README_BEGIN}\n{markdown}{README_END}{tail}")
-
-
 def main() -> None:
     folder = corpus.folder()
     rows, images, labels = [], [], []
@@ -149,7 +141,7 @@ def main() -> None:
         print(f"{character.name}: {verdict} {rows[-1].get('failures') or rows[-1]['error'] or ''}")
     (REPO / "bench" / "corpus.json").write_text(json.dumps(rows, indent=1) + "\n")
     render.contact_sheet(images, labels, SHEET, columns=8)
-    update_readme(table(rows))
+    update_section(README_BEGIN, README_END, table(rows))
 
 
 if __name__ == "__main__":

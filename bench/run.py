@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 import pymeshlab
+from readme import update_section
 
 REPO = Path(__file__).resolve().parents[1]
 CACHE = REPO / "build" / "bench"
@@ -137,15 +138,6 @@ def table(rows: dict[str, dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def update_readme(markdown: str) -> None:
-    readme = REPO / "README.md"
-    text = readme.read_text()
-    if README_BEGIN in text and README_END in text:
-        head, rest = text.split(README_BEGIN, 1)
-        _, tail = rest.split(README_END, 1)
-        readme.write_text(f"{head}{README_BEGIN}\n{markdown}{README_END}{tail}")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="runs per mesh below 200k vertices")
@@ -163,7 +155,7 @@ def main() -> None:
     (REPO / "bench" / "results.json").write_text(json.dumps(rows, indent=2) + "\n")
     markdown = table(rows)
     (REPO / "bench" / "results.md").write_text(markdown)
-    update_readme(markdown)
+    update_section(README_BEGIN, README_END, markdown)
     print(markdown)
     print(f"(bench process peak {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6:.2f} GB)")
 
