@@ -9,8 +9,6 @@
 #include <vector>
 
 namespace sds {
-namespace {
-
 int find_root(std::vector<int>& parent, int i) {
   while (parent[i] != i) {
     parent[i] = parent[parent[i]];
@@ -18,8 +16,6 @@ int find_root(std::vector<int>& parent, int i) {
   }
   return i;
 }
-
-}  // namespace
 
 Eigen::VectorXi vertex_components(int vertex_count, const Faces& F, int* count) {
   std::vector<int> parent(vertex_count);

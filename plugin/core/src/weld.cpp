@@ -12,18 +12,6 @@
 #include <utility>
 
 namespace sds {
-namespace {
-
-int find_root(std::vector<int>& parent, int i) {
-  while (parent[i] != i) {
-    parent[i] = parent[parent[i]];
-    i = parent[i];
-  }
-  return i;
-}
-
-}  // namespace
-
 std::vector<char> WeldedMesh::any_copy(const std::vector<char>& flags) const {
   std::vector<char> out(V.rows(), 0);
   for (size_t i = 0; i < flags.size(); ++i) out[welded_of[i]] |= flags[i] ? 1 : 0;

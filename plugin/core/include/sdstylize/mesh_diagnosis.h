@@ -4,6 +4,8 @@
 
 #include "sdstylize/types.h"
 
+#include <vector>
+
 namespace sds {
 
 struct MeshDiagnosis {
@@ -37,6 +39,9 @@ MeshDiagnosis diagnose_mesh(const Vertices& V, const Faces& F);
 /// Connected component of each vertex through the faces (-1 for unreferenced vertices);
 /// `count` receives the number of components.
 Eigen::VectorXi vertex_components(int vertex_count, const Faces& F, int* count);
+
+/// Root of i in a union-find forest (`parent[r] == r` at a root), halving the path on the way.
+int find_root(std::vector<int>& parent, int i);
 
 /// True when face f has a repeated index or an area below (1e-12 * diagonal)^2.
 bool is_degenerate_face(const Vertices& V, const Faces& F, int f, double diagonal);
