@@ -628,27 +628,40 @@ class TargetSkeleton:
     target_width: float  # W'
 
 
+def sd_head(skeleton: Skeleton) -> float:
+    """head_proportion 0: 2.5, or the input's own / 2 when that is lower, at least 1.2."""
+    s = chain_sums(skeleton)
+    return max(1.2, min(2.5, (s.head + s.body + s.feet) / s.head / 2.0))
+
+
 def target_skeleton(
     skeleton: Skeleton,
     width: float,
     head_proportion: float,
     body_to_feet_proportion: float,
     body_width_proportion: float,
+    grounded_head: float = 0.0,
 ) -> TargetSkeleton:
-    """Eq. 1 and the group scales: J' with root fixed, J'[b_j] = J'[a_j] + k_j d_j."""
+    """Eq. 1 and the group scales: J' with root fixed, J'[b_j] = J'[a_j] + k_j d_j.
+    `grounded_head`: the rho_H that head 0 stands for on a quadruped (grounded_sd_head)."""
     s = chain_sums(skeleton)
-    # head_proportion 0: 2.5, or the input's own / 2 when that is lower, at least 1.2.
-    rho_h = head_proportion or max(1.2, min(2.5, (s.head + s.body + s.feet) / s.head / 2.0))
+    rho_h = head_proportion or grounded_head or sd_head(skeleton)
     rho_bf = body_to_feet_proportion or s.body / s.feet
     feet = (rho_h - 1) * s.head / (1 + rho_bf)
     body = rho_bf * feet
+    # The grounded head lengthens legs and neck; the trunk shrinks as the plain SD head asks.
+    trunk = body * (sd_head(skeleton) - 1) / (rho_h - 1) if grounded_head else body
     target_width = body_width_proportion * s.head
-    scale = {"B": body / s.body, "T": body / s.body, "F": feet / s.feet, "A": feet / s.feet}
+    scale = {"F": feet / s.feet, "A": feet / s.feet, "T": trunk / s.body}
     scale |= {"S": target_width / width, "P": target_width / width}
     lengths = skeleton.lengths
     target = np.array(
         [
-            lengths[j] if bone.label == "H" else scale[bone.label] * length
+            lengths[j]
+            if bone.label == "H"
+            else (body if bone.height else trunk) / s.body * length
+            if bone.label == "B"
+            else scale[bone.label] * length
             for j, (bone, length) in enumerate(
                 zip(skeleton.bones, skeleton.symmetric_lengths(), strict=True)
             )
@@ -658,6 +671,45 @@ def target_skeleton(
     # Across at most twice as much as along (R_j <= 2 k_j): bent parts fold otherwise.
     r = np.where(skeleton.labels == "H", 1.0, np.minimum(target_width / width, 2.0 * k))
     return TargetSkeleton(skeleton.with_joints(skeleton.pose(k)), k, r, width, target_width)
+
+
+def grounded_sd_head(
+    vertices: Array, skeleton: Skeleton, dominant: IntArray, width: float, params: Parameters
+) -> float:
+    """A quadruped's head 0: the lowest rho_H from the SD head to the input's own (on a grid of
+    65) at which the head, moved with its joint, clears the lowest paw's ground by a fifth of
+    its height, or half the input's clearance when that is less."""
+    plain = sd_head(skeleton)
+    s = chain_sums(skeleton)
+    own = (s.head + s.body + s.feet) / s.head
+    up, _ = skeleton.axes()
+    heights = vertices @ up
+    head = heights[dominant == skeleton.head]
+    if skeleton.template != "quadruped" or len(head) == 0 or not own > plain:
+        return plain
+    ground = heights.min()
+    wanted = min(0.2 * (head.max() - head.min()), 0.5 * (head.min() - ground))
+    if not wanted > 0:
+        return plain
+    paws = [
+        b.child
+        for b in skeleton.bones
+        if b.label in ("F", "A") and b.child not in {other.parent for other in skeleton.bones}
+    ]
+    head_joint = skeleton.bones[skeleton.head].parent
+    for rho in plain + (own - plain) * np.arange(65) / 64:
+        posed = target_skeleton(
+            skeleton,
+            width,
+            0.0,
+            params.body_to_feet_proportion,
+            params.body_width_proportion,
+            rho,
+        ).skeleton.joints
+        rise = {j: (posed[j] - skeleton.joints[j]) @ up for j in [head_joint, *paws]}
+        if head.min() + rise[head_joint] - (ground + min(rise[p] for p in paws)) >= wanted:
+            return float(rho)
+    return own
 
 
 # --------------------------------------------------------------------------------------------
@@ -911,12 +963,16 @@ def stylize(
         weights = bone_heat_weights(vertices, faces, skeleton)
     binding = bind(vertices, faces, skeleton, weights, marked_faces, params.head_radius)
     width = body_width(vertices, skeleton, binding.dominant)
+    grounded = 0.0
+    if skeleton.template == "quadruped" and not params.head_proportion:
+        grounded = grounded_sd_head(vertices, skeleton, binding.dominant, width, params)
     target = target_skeleton(
         skeleton,
         width,
         params.head_proportion,
         params.body_to_feet_proportion,
         params.body_width_proportion,
+        grounded,
     )
     intervals = signature_intervals(binding)
     deform = Deformation(

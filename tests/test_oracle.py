@@ -387,3 +387,30 @@ def test_fold_count() -> None:
         sliver = np.array([[0.0, 0, 0], [1, 0, 0], [0.5, height, 0]])
         flipped = sliver * [1, -1, 1]
         assert ref.fold_count(sliver, flipped, np.array([[0, 1, 2]])) == folds
+
+
+def test_a_drooping_quadruped_head_is_grounded(tmp_path: Path) -> None:
+    """The pig's plain SD head (1.2) would sink its head into the ground: head 0 becomes the
+    oracle's grounded rho_H, and the output's head clears the lowest paw as it asks."""
+    from sdstylize import corpus
+
+    sdstylize.load()
+    meshes = pymeshlab.MeshSet()
+    meshes.load_new_mesh(str(corpus.folder() / "pig.ply"))
+    meshes.meshing_remove_duplicate_vertices()  # the oracle does not weld
+    vertices = meshes.current_mesh().vertex_matrix().copy()
+    faces = meshes.current_mesh().face_matrix().astype(np.int64)
+    saved = tmp_path / "pig.skeleton.json"
+    report = meshes.apply_filter(sdstylize.FILTER, save_skeleton_file=str(saved))
+    after = meshes.current_mesh().vertex_matrix()
+    skeleton = ref.Skeleton.from_file(saved)
+    dominant = ref.bone_heat_weights(vertices, faces, skeleton).argmax(axis=1)
+    width = ref.body_width(vertices, skeleton, dominant)
+    grounded = ref.grounded_sd_head(vertices, skeleton, dominant, width, ref.Parameters())
+    assert grounded > ref.sd_head(skeleton) + 0.1
+    assert report["head_proportion"] == pytest.approx(grounded, rel=1e-9)
+    up, _ = skeleton.axes()
+    head = dominant == skeleton.head
+    height = np.ptp(after @ up)
+    clearance = (after[head] @ up).min() - (after @ up).min()
+    assert clearance > 0.1 * np.ptp(after[head] @ up), (clearance, height)

@@ -176,3 +176,84 @@ TEST(TargetSkeleton, RefusesOutOfRangeProportions) {
                        "body_width_proportion"));
   EXPECT_THROW(target_skeleton(s, {std::nan(""), 0.0, 0.5}, 0.3), Error);
 }
+
+namespace {
+
+/// A dog-like quadruped (y up, facing +z), its head bone from the skull back to the snout.
+Skeleton quadruped_skeleton(const Eigen::Vector3d& head_drop) {
+  const SkeletonTemplate& t = quadruped_template();
+  std::map<std::string, Eigen::Vector3d> p = {
+      {"pelvis", {0, 0.6, -0.4}},        {"spine", {0, 0.62, 0}},
+      {"chest", {0, 0.62, 0.35}},        {"head", {0, 0.8, 0.5}},
+      {"snout", {0, 0.7, 0.8}},          {"tail_tip", {0, 0.5, -0.8}},
+      {"l_shoulder", {0.1, 0.55, 0.35}}, {"l_elbow", {0.1, 0.35, 0.36}},
+      {"l_wrist", {0.1, 0.12, 0.34}},    {"l_front_paw", {0.1, 0.0, 0.38}},
+      {"l_hip", {0.1, 0.55, -0.4}},      {"l_knee", {0.1, 0.35, -0.36}},
+      {"l_ankle", {0.1, 0.12, -0.42}},   {"l_hind_paw", {0.1, 0.0, -0.38}}};
+  for (const char* side :
+       {"shoulder", "elbow", "wrist", "front_paw", "hip", "knee", "ankle", "hind_paw"}) {
+    Eigen::Vector3d left = p.at(std::string("l_") + side);
+    p[std::string("r_") + side] = {-left.x(), left.y(), left.z()};
+  }
+  p["head"] += head_drop;
+  p["snout"] += head_drop;
+  Skeleton s;
+  s.layout = &t;
+  s.joints.resize(t.joint_count(), 3);
+  for (int j = 0; j < t.joint_count(); ++j) s.joints.row(j) = p.at(t.joint_names[j]);
+  return s;
+}
+
+/// The corners of a box around the head bone, and a point on the ground.
+Vertices head_box(const Skeleton& s) {
+  const int H = s.layout->head_bone;
+  Vertices V(9, 3);
+  for (int i = 0; i < 8; ++i)
+    V.row(i) = (i % 2 ? s.a(H) : s.b(H)) + Eigen::Vector3d(0, i & 2 ? 0.1 : -0.2, i & 4 ? 0.05 : 0);
+  V.row(8) << 0, 0, 0;  // the ground
+  return V;
+}
+
+}  // namespace
+
+TEST(TargetSkeleton, AQuadrupedsSdHeadStaysOffTheGround) {
+  const Eigen::Vector3d up(0, 1, 0);
+  const std::vector<int> head = {0, 1, 2, 3, 4, 5, 6, 7};
+  const Proportions p{0.0, 0.0, 0.8};
+  // Held high, the head clears the ground at the plain SD head.
+  const Skeleton high = quadruped_skeleton({0, 0.5, 0});
+  const double plain = sd_head_proportion(skeleton_proportions(high, 0.2).head());
+  EXPECT_DOUBLE_EQ(grounded_sd_head_proportion(high, p, 0.2, head_box(high), head, up), plain);
+  // Hung low, shorter legs would sink it: the legs keep the length that leaves a fifth of
+  // the head's height (or half its input clearance) under it, and the trunk still shrinks as
+  // the plain SD head asks.
+  const Skeleton low = quadruped_skeleton({0, -0.35, 0});
+  const Vertices V = head_box(low);
+  const double in = skeleton_proportions(low, 0.2).head();
+  const double rho = grounded_sd_head_proportion(low, p, 0.2, V, head, up);
+  const double sd = sd_head_proportion(in);
+  const double low_point = V.topRows(8).col(1).minCoeff();
+  const double wanted =
+      std::min(0.2 * (V.topRows(8).col(1).maxCoeff() - low_point), 0.5 * low_point);
+  ASSERT_GT(rho, sd + 0.05);
+  ASSERT_LT(rho, in);
+  auto clearance = [&](double r) {
+    const TargetSkeleton t = target_skeleton(low, p, 0.2, r);
+    const int H = low.layout->head_bone;
+    const Eigen::Vector3d rise = t.skeleton.a(H) - low.a(H);
+    double ground = 1e9;
+    for (const char* paw : {"l_front_paw", "l_hind_paw"}) {
+      const int j = low.layout->joint_index(paw);
+      ground = std::min(ground, (t.skeleton.joints.row(j) - low.joints.row(j)).dot(up));
+    }
+    return low_point + rise.y() - ground;
+  };
+  EXPECT_GE(clearance(rho), wanted - 1e-12);
+  EXPECT_LT(clearance(rho - (in - sd) / 64), wanted);
+  const TargetSkeleton grounded = target_skeleton(low, p, 0.2, rho);
+  const TargetSkeleton plain_low = target_skeleton(low, p, 0.2);
+  const int spine = low.layout->bone_index("spine_lower");
+  const int thigh = low.layout->bone_index("l_thigh");
+  EXPECT_NEAR(grounded.length_scale[spine], plain_low.length_scale[spine], 1e-12);
+  EXPECT_GT(grounded.length_scale[thigh], plain_low.length_scale[thigh]);
+}

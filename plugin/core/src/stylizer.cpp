@@ -171,6 +171,9 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   axes_ = body_axes(setup_.skeleton);
   measured_input_ = measure_proportions(V, rig_, axes_);
   body_width_ = std::max(measured_input_.body_width, shoulder_width(setup_.skeleton));
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    if (rig_.dominant_bone[i] == setup_.skeleton.layout->head_bone)
+      head_bound_.push_back(static_cast<int>(i));
   times_.weights = clock.lap();
 
   // A = w_p I + w_fH D_H + w_fL D_L + w_a D_a + w_s L^T W L (normal equations of Eq. 14).
@@ -209,7 +212,12 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   Stopwatch clock;
   check_emphasis(p.stretch, p.enlarge);
   StylizeResult r;
-  r.target = target_skeleton(setup_.skeleton, p.proportions, body_width_);
+  const double sd_head =
+      setup_.skeleton.layout->name == "quadruped" && p.proportions.head == 0.0
+          ? grounded_sd_head_proportion(setup_.skeleton, p.proportions, body_width_, setup_.V,
+                                        head_bound_, axes_.up)
+          : 0.0;
+  r.target = target_skeleton(setup_.skeleton, p.proportions, body_width_, sd_head);
   r.input_proportions = skeleton_proportions(setup_.skeleton, body_width_);
   const PosedBones pose = pose_bones(rig_, r.target, marks_, p.stretch);
   r.posed = pose.skeleton;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace sds {
@@ -59,7 +60,8 @@ double shoulder_width(const Skeleton& s) {
   return sum;
 }
 
-TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width) {
+TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width,
+                               double sd_head) {
   check_proportions(p);
   const SkeletonTemplate& t = *s.layout;
   const SkeletonProportions in = skeleton_proportions(s, body_width);
@@ -68,7 +70,9 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
   if (!(body_width > 0)) throw Error("the body has no width (no vertex is bound to the torso)");
 
   // Eq. 1 solved for the target sums.
-  const double rho_h = p.head == 0.0 ? sd_head_proportion(in.head()) : p.head;
+  const double rho_h = p.head != 0.0   ? p.head
+                       : sd_head > 0.0 ? sd_head
+                                       : sd_head_proportion(in.head());
   const double rho_bf = p.body_to_feet == 0.0 ? in.body_to_feet() : p.body_to_feet;
   const double feet_target = (rho_h - 1.0) * in.head_length / (1.0 + rho_bf);
   const double body_target = rho_bf * feet_target;
@@ -76,6 +80,12 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
 
   const double body_scale = body_target / in.body_sum;
   const double feet_scale = feet_target / in.feet_sum;
+  // A grounded head lengthens the height chain only: the trunk (a quadruped's spine and tail)
+  // shrinks as the plain SD head asks.
+  const double trunk_scale =
+      p.head == 0.0 && sd_head > 0.0
+          ? body_scale * (sd_head_proportion(in.head()) - 1.0) / (rho_h - 1.0)
+          : body_scale;
   const double width_scale = width_target / in.body_width;
 
   TargetSkeleton out;
@@ -89,7 +99,9 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
     switch (t.bones[j].label) {
       case BoneLabel::Head: group_scale = 1.0; break;
       case BoneLabel::Body:
-      case BoneLabel::Tail: group_scale = body_scale; break;
+        group_scale = t.bones[j].height_related ? body_scale : trunk_scale;
+        break;
+      case BoneLabel::Tail: group_scale = trunk_scale; break;
       case BoneLabel::Feet:
       case BoneLabel::Hand: group_scale = feet_scale; break;
       case BoneLabel::Shoulder:
@@ -107,6 +119,50 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
   }
   out.proportions = skeleton_proportions(out.skeleton, width_target);
   return out;
+}
+
+double grounded_sd_head_proportion(const Skeleton& s, const Proportions& p, double body_width,
+                                   const Vertices& V, const std::vector<int>& head_vertices,
+                                   const Eigen::Vector3d& up) {
+  const SkeletonTemplate& t = *s.layout;
+  const double input = skeleton_proportions(s, body_width).head();
+  const double sd = sd_head_proportion(input);
+  if (head_vertices.empty() || !(input > sd)) return sd;
+  double ground = std::numeric_limits<double>::infinity();
+  double head_low = std::numeric_limits<double>::infinity();
+  double head_high = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < V.rows(); ++i) ground = std::min(ground, V.row(i).dot(up));
+  for (int i : head_vertices) {
+    head_low = std::min(head_low, V.row(i).dot(up));
+    head_high = std::max(head_high, V.row(i).dot(up));
+  }
+  // Clear of the ground by a fifth of the head's height, or by half the input's clearance
+  // where the input's head hangs lower.
+  const double wanted =
+      std::min(kQuadrupedHeadClearance * (head_high - head_low), 0.5 * (head_low - ground));
+  if (!(wanted > 0)) return sd;
+
+  std::vector<int> paws;  // the legs' free ends (a quadruped's fore legs are labelled hand)
+  for (const BoneSpec& bone : t.bones)
+    if ((bone.label == BoneLabel::Feet || bone.label == BoneLabel::Hand) &&
+        std::none_of(t.bones.begin(), t.bones.end(),
+                     [&](const BoneSpec& other) { return other.from == bone.to; }))
+      paws.push_back(bone.to);
+  const int head_joint = t.bones[t.head_bone].from;
+  auto clearance = [&](double rho) {
+    const Skeleton target = target_skeleton(s, p, body_width, rho).skeleton;
+    auto rise = [&](int joint) { return (target.joints.row(joint) - s.joints.row(joint)).dot(up); };
+    double ground_rise = std::numeric_limits<double>::infinity();
+    for (int paw : paws) ground_rise = std::min(ground_rise, rise(paw));
+    return head_low + rise(head_joint) - (ground + ground_rise);
+  };
+  // Longer legs lift the head: the clearance grows with rho (a scan, in case the neck droops).
+  constexpr int kSteps = 64;
+  for (int step = 0; step <= kSteps; ++step) {
+    const double rho = sd + (input - sd) * step / kSteps;
+    if (clearance(rho) >= wanted) return rho;
+  }
+  return input;
 }
 
 }  // namespace sds

@@ -129,6 +129,7 @@ class Stylizer {
   MarkedBones marks_;
   BodyAxes axes_;
   MeshProportions measured_input_;
+  std::vector<int> head_bound_;  // vertices whose dominant bone is the head
   double body_width_ = 0;   // Eq. 1's body width: the torso's on the mesh, at least the shoulders'
   SparseMatrix L_, Lt_;     // uniform Laplacian of Eq. 10, and its transpose
   Eigen::VectorXd smooth_;  // per-vertex weight of Eq. 10 (w_s w_i (l / h)^4)

@@ -72,11 +72,29 @@ struct TargetSkeleton {
 /// more than across (k = 0.1, R = 0.5 at rho_H 1.5), its inner side has too little length left
 /// for its width and folds over itself (the elephant's knees and elbows at its SD head, the
 /// camel's at rho_H 1.5: 597 folded faces, 67 with the cap).
-TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width);
+///
+/// `sd_head`, when positive, is the rho_H that head 0 stands for (grounded_sd_head_proportion);
+/// otherwise head 0 stands for sd_head_proportion.
+TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width,
+                               double sd_head = 0.0);
 constexpr double kMaxWidthToLength = 2.0;
 
 /// The paper's body width: the summed length of the shoulder bones. Also a floor for the
 /// measured width, for meshes whose torso binds few vertices.
 double shoulder_width(const Skeleton& s);
+
+/// The SD head of head_proportion 0 for a quadruped, whose head hangs in front of its legs
+/// rather than sitting on top of them: the lowest rho_H from sd_head_proportion up to the
+/// input's own at which the head's lowest vertex stays above the ground (the lowest paw) by
+/// kQuadrupedHeadClearance of the head's height, or by half the input's clearance if that is
+/// less. At the plain SD head a pig's, a rhino's or a fox's shrunken legs sink the head into
+/// the ground. The head moves with its joint (its bone keeps its length and width).
+/// `head_vertices` are those bound mostly to the head bone; `up` points up. target_skeleton
+/// then lengthens the height chain (legs and neck) only: the trunk shrinks as the plain SD
+/// head asks, so the head still grows against the body.
+constexpr double kQuadrupedHeadClearance = 0.2;
+double grounded_sd_head_proportion(const Skeleton& s, const Proportions& p, double body_width,
+                                   const Vertices& V, const std::vector<int>& head_vertices,
+                                   const Eigen::Vector3d& up);
 
 }  // namespace sds
