@@ -2,11 +2,14 @@
 // embed_skeleton: the pipeline of Baran and Popovic (Sec. 3) with semantic joint placement.
 #include "sdstylize/embedding.h"
 
+#include "sdstylize/mesh_diagnosis.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <sstream>
 #include <string>
 
@@ -77,7 +80,32 @@ double field_spacing(const Vertices& V, int voxel_budget) {
   return std::cbrt(padded.prod() / std::max(voxel_budget, 1000));
 }
 
-Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptions& options) {
+namespace {
+
+/// The faces of the component (by shared vertices) with the largest area, and its share.
+std::pair<Faces, double> largest_component(const Vertices& V, const Faces& F) {
+  std::vector<int> parent(V.rows());
+  std::iota(parent.begin(), parent.end(), 0);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int c = 1; c < 3; ++c) parent[find_root(parent, F(f, c))] = find_root(parent, F(f, 0));
+  std::vector<double> area(V.rows(), 0.0);
+  double total = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    const double A = 0.5 * (b - a).cross(c - a).norm();
+    area[find_root(parent, F(f, 0))] += A;
+    total += A;
+  }
+  const int largest = static_cast<int>(std::max_element(area.begin(), area.end()) - area.begin());
+  std::vector<Eigen::Index> kept;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    if (find_root(parent, F(f, 0)) == largest) kept.push_back(f);
+  Faces out(static_cast<Eigen::Index>(kept.size()), 3);
+  for (size_t k = 0; k < kept.size(); ++k) out.row(static_cast<Eigen::Index>(k)) = F.row(kept[k]);
+  return {out, total > 0 ? area[largest] / total : 0.0};
+}
+
+Embedding embed_figure(const Vertices& V, const Faces& F, const EmbeddingOptions& options) {
   const Clock::time_point start = Clock::now();
   Embedding result;
   std::vector<const SkeletonTemplate*> layouts = templates_to_try(options);
@@ -206,6 +234,30 @@ Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptio
   result.facing = axis_name(facing);
   result.timings.total = seconds_since(start);
   return result;
+}
+
+}  // namespace
+
+Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptions& options) {
+  Embedding whole = embed_figure(V, F, options);
+  if (whole.plausible() || !options.pinned.empty()) return whole;
+  // A rider on its mount: no template fits the whole, the quadruped least badly, but it may
+  // fit the largest part alone (the mount), and the others (the rider, its arms) then ride on
+  // it as parts (find_attached_parts). Where the biped fits least badly, the largest part is a
+  // hat or a prop as often as a body: no figure of its own.
+  if (whole.skeleton.layout->name != "quadruped") return whole;
+  const auto [figure, share] = largest_component(V, F);
+  if (figure.rows() == F.rows() || share < kFigureArea) return whole;
+  EmbeddingOptions mount = options;
+  mount.skeleton_template = "quadruped";
+  Embedding alone = embed_figure(V, figure, mount);
+  if (!alone.plausible()) return whole;
+  alone.notes.insert(alone.notes.begin(),
+                     "no template fits the whole mesh (cost " + format(whole.cost) +
+                         "): the quadruped is fitted to its largest part, a mount (" +
+                         format(100 * share) + "% of the surface), and the other parts ride on it");
+  alone.timings.total += whole.timings.total;
+  return alone;
 }
 
 }  // namespace sds

@@ -50,7 +50,6 @@ std::vector<AttachedPart> find_attached_parts(const Vertices& V, const Faces& F,
   }
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     if (vertex_component[i] >= 0) vertices_of[vertex_component[i]].push_back(static_cast<int>(i));
-  const double total = std::accumulate(area.begin(), area.end(), 0.0);
   // Rank 0 is the largest component; a part sits on components ranked before it.
   std::vector<int> order(component_count), rank(component_count);
   std::iota(order.begin(), order.end(), 0);
@@ -60,7 +59,6 @@ std::vector<AttachedPart> find_attached_parts(const Vertices& V, const Faces& F,
   const TriangleBVH all(V, F);
   for (int r = 1; r < component_count; ++r) {
     const int c = order[r];
-    if (area[c] > kAttachedPartArea * total) continue;
     Faces part_faces(static_cast<Eigen::Index>(faces_of[c].size()), 3);
     for (size_t f = 0; f < faces_of[c].size(); ++f)
       part_faces.row(static_cast<Eigen::Index>(f)) = F.row(faces_of[c][f]);

@@ -47,6 +47,10 @@ struct EmbeddingTimings {
 /// the other template of a character costs 0.38 to 1.8. Stubby cylinders (5:1) pass at 0.14.
 inline constexpr double kImplausibleEmbeddingCost = 0.6;
 
+/// When no template fits the whole mesh, the quadruped is fitted to its largest component alone
+/// if that holds at least this share of the surface (a mount under its rider: 48 to 70%).
+inline constexpr double kFigureArea = 0.4;
+
 struct Embedding {
   /// Its layout is &biped_template() or &quadruped_template().
   Skeleton skeleton;
@@ -67,7 +71,10 @@ struct Embedding {
 /// Embeds a skeleton template into the character (V, F). Works on any unit scale, either face
 /// winding, several (possibly overlapping) components, small holes and non-manifold edges; the
 /// character stands along one of the coordinate axes. Throws Error for input it cannot use
-/// (no triangles, no volume, unknown option values, pins of unknown joints).
+/// (no triangles, no volume, unknown option values, pins of unknown joints). When no template
+/// fits plausibly, the quadruped least badly, and no joint is pinned, a quadruped fitted to the
+/// largest component alone (a mount under its rider, kFigureArea) is returned if it is
+/// plausible, with a note.
 Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptions& options = {});
 
 // ---------------------------------------------------------------------------------------------

@@ -13,13 +13,12 @@
 
 namespace sds {
 
-/// A part is at most this share of the surface (larger components are body parts of their own,
-/// such as limbs modelled as separate shapes)...
-constexpr double kAttachedPartArea = 0.2;
-/// ...lies within this share of the bounding-box diagonal of a larger component...
+/// A part is a component, other than the largest, that lies within this share of the bounding-box
+/// diagonal of a larger component...
 constexpr double kAttachGap = 0.02;
 /// ...and holds no bone: bone points (between 10% and 90% of each bone) inside a closed part make
-/// it a limb or a body, for the energy to shape.
+/// it a limb or a body, for the energy to shape (limbs modelled as separate shapes). A rider,
+/// whose mount alone holds the skeleton (embed_skeleton), is a part of any size.
 
 /// A part and where it sits on the body: for each of its vertices the nearest point of a larger
 /// component, as a face of F and barycentric coordinates, and its distance.
