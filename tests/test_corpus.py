@@ -19,7 +19,7 @@ TARGET = 0.9
 CLEAN = {
     "battlemage", "boar", "bull", "camel", "donkey", "giraffe", "horse", "indian_archer",
     "indian_horseman", "lion", "mummy", "ortnok", "princess", "rhino", "roman_general", "sarge",
-    "shaman", "sheep", "shevaar", "taman", "tribune", "ufo_soldier", "wild_sow",
+    "shaman", "sheep", "shevaar", "taman", "tribune", "ufo_soldier", "valkyrie", "wild_sow",
 }  # fmt: skip
 """The characters clean today (make corpus): a change that breaks one is a regression."""
 
@@ -101,7 +101,7 @@ def test_the_clean_characters_stay_clean(runs: dict[str, quality.Run], name: str
 
 
 @pytest.mark.xfail(
-    strict=True, reason="issue 9 stays open: 23 of 36 clean (refusals, folds, snouts)"
+    strict=True, reason="issue 9 stays open: 24 of 36 clean (refusals, folds, snouts)"
 )
 def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quality.Run]):
     failures = {

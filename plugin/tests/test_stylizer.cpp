@@ -149,6 +149,35 @@ TEST(AttachedParts, FollowTheAffineDeformationOfTheBodyUnderThem) {
   EXPECT_EQ(count_inverted_faces(V, after, F), 0);
 }
 
+TEST(AttachedParts, ARiderOfAnySizeRidesWithoutTurningAFace) {
+  // A ball nearly as big as the body, sitting in it (a rider on its mount): a part, whatever its
+  // size. Under a shear that turns faces of a ball by more than a right angle, the rider moves
+  // with the nearest similarity instead, and no face of it turns its back on its input side.
+  const test::Mesh body = test::icosphere(2, 1.0);
+  const test::Mesh rider = test::icosphere(2, 0.9, Eigen::Vector3d(0, 0, 1.85));
+  Vertices V(body.V.rows() + rider.V.rows(), 3);
+  V << body.V, rider.V;
+  Faces F(body.F.rows() + rider.F.rows(), 3);
+  F << body.F, rider.F.array() + static_cast<int>(body.V.rows());
+  int count = 0;
+  const Eigen::VectorXi component = vertex_components(static_cast<int>(V.rows()), F, &count);
+  Skeleton elsewhere = test::biped_skeleton();
+  elsewhere.joints.col(0).array() += 10.0;
+  const std::vector<AttachedPart> parts = find_attached_parts(V, F, component, count, elsewhere);
+  ASSERT_EQ(parts.size(), 1u);
+  Eigen::Matrix3d shear;
+  shear << 1.0, 2.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0;
+  const Faces rider_faces = F.bottomRows(rider.F.rows());
+  const Vertices sheared = V * shear.transpose();
+  ASSERT_GT(count_inverted_faces(V, sheared, rider_faces), 0);  // the shear itself turns faces
+  Eigen::MatrixXd X = sheared;
+  attach_parts(parts, V, F, X);
+  const Vertices after = X;
+  EXPECT_EQ(count_inverted_faces(V, after, rider_faces), 0);
+  // Still on the body: its lowest point near the sheared body's top.
+  EXPECT_LT(std::abs(after.bottomRows(rider.V.rows()).col(2).minCoeff() - 0.95), 0.2);
+}
+
 TEST(AttachedParts, LimbsAndFarPartsAreNotParts) {
   // A part holding a bone (a limb modelled apart) and a part too far from the body stay with
   // the energy.

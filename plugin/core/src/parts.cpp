@@ -64,6 +64,7 @@ std::vector<AttachedPart> find_attached_parts(const Vertices& V, const Faces& F,
       part_faces.row(static_cast<Eigen::Index>(f)) = F.row(faces_of[c][f]);
     if (holds_a_bone(V, part_faces, skeleton, 3.0 * diagonal)) continue;
     AttachedPart part;
+    part.faces = faces_of[c];
     double gap = std::numeric_limits<double>::infinity();
     for (int i : vertices_of[c]) {
       const TriangleBVH::Nearest n =
@@ -129,7 +130,16 @@ void attach_parts(const std::vector<AttachedPart>& parts, const Vertices& V, con
     const double lambda = 1e-2 * spread;
     Eigen::Matrix3d A =
         (XQ + lambda * similarity) * (QQ + lambda * Eigen::Matrix3d::Identity()).inverse();
-    if (!(A.determinant() > 0) || !A.allFinite()) A = similarity;
+    // A shear can turn a face by more than a right angle (a fold, to count_inverted_faces).
+    auto turns_a_face = [&] {
+      for (int f : part.faces) {
+        const Eigen::Vector3d a = V.row(F(f, 0)), e1 = Eigen::Vector3d(V.row(F(f, 1))) - a,
+                              e2 = Eigen::Vector3d(V.row(F(f, 2))) - a;
+        if (e1.cross(e2).dot((A * e1).cross(A * e2)) < 0) return true;
+      }
+      return false;
+    };
+    if (!(A.determinant() > 0) || !A.allFinite() || turns_a_face()) A = similarity;
     for (size_t s = 0; s < n; ++s) {
       const int i = part.vertices[s];
       X.row(i) = (x_mean + A * (Eigen::Vector3d(V.row(i)) - q_mean)).transpose();

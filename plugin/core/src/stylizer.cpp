@@ -387,8 +387,139 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
       best = X;
     }
   }
+  // Where neither removes them, the targets fold the region outright: flatten it into the
+  // membrane its boundary spans (every vertex at its neighbours' mean, as in Tutte's embedding,
+  // which cannot fold inside a convex boundary), a ring wider each round.
+  for (int round = 0; round < kRounds && fewest > 0; ++round) {
+    X = best;
+    faces = inverted();
+    std::vector<int> region = flattened_region(faces, round + 1);
+    if (flatten(region, X)) {
+      faces = inverted();
+      if (static_cast<int>(faces.size()) < fewest) {
+        fewest = static_cast<int>(faces.size());
+        best = X;
+      }
+    }
+  }
   X = best;
+  if (fewest > 0) fewest = untangle(X);
   return initially - fewest;
+}
+
+int Stylizer::untangle(Eigen::MatrixXd& X) const {
+  const Faces& F = setup_.F;
+  std::vector<std::vector<int>> star(X.rows());
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) star[F(f, c)].push_back(static_cast<int>(f));
+  auto folded = [&](int f) {
+    if (slivers_[f]) return false;
+    auto normal = [&](const auto& P) {
+      const Eigen::Vector3d a = P.row(F(f, 0));
+      return Eigen::Vector3d(
+          (Eigen::Vector3d(P.row(F(f, 1))) - a).cross(Eigen::Vector3d(P.row(F(f, 2))) - a));
+    };
+    return normal(setup_.V).dot(normal(X)) < 0;
+  };
+  auto folds_around = [&](int i) {
+    int count = 0;
+    for (int f : star[i]) count += folded(f);
+    return count;
+  };
+  constexpr int kSweeps = 16;
+  for (int sweep = 0; sweep < kSweeps; ++sweep) {
+    bool moved = false;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      if (!folded(static_cast<int>(f))) continue;
+      for (int c = 0; c < 3; ++c) {
+        const int i = F(f, c);
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        int degree = 0;
+        for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
+          if (it.row() != i) {
+            mean += X.row(it.row()).transpose();
+            ++degree;
+          }
+        if (degree == 0) continue;
+        mean /= degree;
+        const Eigen::Vector3d start = X.row(i).transpose();
+        int fewest = folds_around(i);
+        Eigen::Vector3d chosen = start;
+        for (double t : {0.25, 0.5, 0.75, 1.0}) {
+          X.row(i) = ((1 - t) * start + t * mean).transpose();
+          const int count = folds_around(i);
+          if (count < fewest) {
+            fewest = count;
+            chosen = X.row(i).transpose();
+          }
+        }
+        X.row(i) = chosen.transpose();
+        moved = moved || chosen != start;
+      }
+    }
+    if (!moved) break;
+  }
+  int count = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) count += folded(static_cast<int>(f));
+  return count;
+}
+
+std::vector<int> Stylizer::flattened_region(const std::vector<int>& faces, int rings) const {
+  const Faces& F = setup_.F;
+  std::vector<char> in(setup_.V.rows(), 0);
+  std::vector<int> region, frontier;
+  for (int f : faces)
+    for (int c = 0; c < 3; ++c)
+      if (!in[F(f, c)]) {
+        in[F(f, c)] = 1;
+        frontier.push_back(F(f, c));
+      }
+  region = frontier;
+  for (int ring = 0; ring < rings; ++ring) {
+    std::vector<int> next;
+    for (int i : frontier)
+      for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
+        if (!in[it.row()]) {
+          in[it.row()] = 1;
+          next.push_back(static_cast<int>(it.row()));
+        }
+    region.insert(region.end(), next.begin(), next.end());
+    frontier.swap(next);
+  }
+  return region;
+}
+
+bool Stylizer::flatten(const std::vector<int>& region, Eigen::MatrixXd& X) const {
+  const int k = static_cast<int>(region.size());
+  std::vector<int> local(X.rows(), -1);
+  for (int r = 0; r < k; ++r) local[region[r]] = r;
+  std::vector<Eigen::Triplet<double>> t;
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(k, 3);
+  bool bounded = false;
+  for (int r = 0; r < k; ++r) {
+    double degree = 0;
+    for (SparseMatrix::InnerIterator it(L_, region[r]); it; ++it) {
+      const int j = static_cast<int>(it.row());
+      if (j == region[r]) continue;
+      degree += 1;
+      if (local[j] >= 0) {
+        t.emplace_back(r, local[j], -1.0);
+      } else {
+        rhs.row(r) += X.row(j);
+        bounded = true;
+      }
+    }
+    t.emplace_back(r, r, degree);
+  }
+  if (!bounded) return false;  // a whole component: no boundary to span
+  SparseMatrix M(k, k);
+  M.setFromTriplets(t.begin(), t.end());
+  Eigen::SimplicialLDLT<SparseMatrix> solver(M);
+  if (solver.info() != Eigen::Success) return false;
+  const Eigen::MatrixXd x = solver.solve(rhs);
+  if (!x.allFinite()) return false;
+  for (int r = 0; r < k; ++r) X.row(region[r]) = x.row(r);
+  return true;
 }
 
 }  // namespace sds

@@ -24,6 +24,7 @@ constexpr double kAttachGap = 0.02;
 /// component, as a face of F and barycentric coordinates, and its distance.
 struct AttachedPart {
   std::vector<int> vertices;
+  std::vector<int> faces;
   std::vector<int> anchor_face;
   std::vector<Eigen::Vector3d> anchor_barycentric;
   std::vector<double> anchor_distance;
@@ -38,7 +39,8 @@ std::vector<AttachedPart> find_attached_parts(const Vertices& V, const Faces& F,
 /// Moves each part (in order: a part on a part follows it) with the affine map that best fits
 /// the deformation, V -> X, of the body surface under it, near contact counting most: the part
 /// keeps its shape and its gap, scaled as the body under it is, and cannot fold. Where that
-/// surface is too flat to say how the part's thickness scales, the map is the nearest similarity
+/// surface is too flat to say how the part's thickness scales, or where the fit would shear the
+/// part so far that a face turns its back on its input side, the map is the nearest similarity
 /// (rotation and uniform scale).
 void attach_parts(const std::vector<AttachedPart>& parts, const Vertices& V, const Faces& F,
                   Eigen::MatrixXd& X);

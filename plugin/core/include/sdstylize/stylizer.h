@@ -119,9 +119,18 @@ class Stylizer {
   /// with the rest fixed, until it is fold-free or the smoothing is nearly gone there. Folds
   /// that outlast the cut are in the targets themselves (two bones' maps blended too steeply,
   /// on coarse meshes whose smoothing is all but gone): then the region is stiffened instead,
-  /// by 4x more smoothing each round. The global factorization is untouched, so a re-solve
-  /// stays fast. Returns the faces repaired.
+  /// by 4x more smoothing each round. Folds left after that are flattened (flatten), then
+  /// untangled vertex by vertex (untangle). The
+  /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
+  /// Last, one vertex at a time: each vertex of a folded face moves toward its neighbours' mean
+  /// where that leaves fewer folded faces around it. Returns the folded faces left.
+  int untangle(Eigen::MatrixXd& X) const;
+  /// The vertices of `faces` and `rings` rings of neighbours around them.
+  std::vector<int> flattened_region(const std::vector<int>& faces, int rings) const;
+  /// Moves the region's vertices to the membrane spanned by the vertices around it: each at its
+  /// neighbours' mean (uniform weights, Tutte). False, X unchanged, when it has no boundary.
+  bool flatten(const std::vector<int>& region, Eigen::MatrixXd& X) const;
 
   StylizeSetup setup_;
   MeshDiagnosis diagnosis_;
