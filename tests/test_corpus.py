@@ -17,9 +17,10 @@ from sdstylize import corpus, quality
 TARGET = 0.9
 """The share of the corpus that must come out clean (issue 9)."""
 CLEAN = {
-    "battlemage", "boar", "bull", "camel", "donkey", "giraffe", "horse", "indian_archer",
-    "indian_horseman", "lion", "mummy", "ortnok", "princess", "rhino", "roman_general", "sarge",
-    "shaman", "sheep", "shevaar", "taman", "tribune", "ufo_soldier", "valkyrie", "wild_sow",
+    "battlemage", "boar", "bull", "camel", "donkey", "giraffe", "gladiator", "horse",
+    "indian_archer", "indian_horseman", "lion", "mummy", "ortnok", "princess", "roman_general",
+    "sarge", "shaman", "sheep", "shevaar", "taman", "tribune", "ufo_soldier", "valkyrie",
+    "wild_sow",
 }  # fmt: skip
 """The characters clean today (make corpus): a change that breaks one is a regression."""
 

@@ -1,13 +1,13 @@
 add_library(sdstylize_core STATIC
   src/bone_heat.cpp
   src/bvh.cpp
-  src/embedding.cpp
-  src/embedding_field.cpp
-  src/embedding_medial.cpp
-  src/embedding_mesh.cpp
-  src/embedding_orientation.cpp
-  src/embedding_placement.cpp
-  src/embedding_search.cpp
+  src/embedding/distance_field.cpp
+  src/embedding/embed_skeleton.cpp
+  src/embedding/medial_graph.cpp
+  src/embedding/orientation.cpp
+  src/embedding/placement.cpp
+  src/embedding/prepared_mesh.cpp
+  src/embedding/search.cpp
   src/energy_solve.cpp
   src/energy_terms.cpp
   src/laplacian.cpp
@@ -18,6 +18,7 @@ add_library(sdstylize_core STATIC
   src/skeleton.cpp
   src/sparse_cholesky.cpp
   src/stylizer.cpp
+  src/subdivision.cpp
   src/target_skeleton.cpp
   src/weld.cpp)
 target_include_directories(sdstylize_core PUBLIC include)

@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-// Laplacians, mesh diagnosis, welding and the BVH against exact identities and brute force.
+// Laplacians, mesh diagnosis, welding, subdivision and the BVH against exact identities and brute
+// force.
 #include "sdstylize/bvh.h"
 #include "sdstylize/laplacian.h"
 #include "sdstylize/measure.h"
 #include "sdstylize/mesh_diagnosis.h"
+#include "sdstylize/subdivision.h"
 #include "sdstylize/weld.h"
 #include "shapes.h"
 
@@ -323,4 +325,40 @@ TEST(TriangleBVH, NearestPointAgreesWithBruteForce) {
                               n.barycentric[2] * Eigen::Vector3d(m.V.row(m.F(n.face, 2)));
     EXPECT_NEAR((q - p).norm(), n.distance, 1e-12);
   }
+}
+
+TEST(MidpointSubdivision, SamplesTheSameSurfaceFiner) {
+  const test::Mesh m = test::icosphere(1);
+  Vertices V2;
+  Faces F2;
+  midpoint_subdivision(m.V, m.F, 2, V2, F2);
+  // Euler: a closed genus-0 mesh of 16x the faces has 8 F + 2 vertices, each level adding one
+  // vertex per edge; the input's come first, unchanged.
+  EXPECT_EQ(F2.rows(), 16 * m.F.rows());
+  EXPECT_EQ(V2.rows(), F2.rows() / 2 + 2);
+  EXPECT_TRUE(V2.topRows(m.V.rows()) == m.V);
+  auto area = [](const Vertices& V, const Faces& F) {
+    double sum = 0;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+      sum += (b - a).cross(c - a).norm();
+    }
+    return sum;
+  };
+  // The same flat triangles: the area is kept, and every small face turns the way its parent
+  // does (so the windings agree).
+  EXPECT_NEAR(area(V2, F2), area(m.V, m.F), 1e-12);
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    for (Eigen::Index g = 16 * f; g < 16 * (f + 1); ++g) {  // face f's children, in order
+      const Eigen::Vector3d p = V2.row(F2(g, 0)), q = V2.row(F2(g, 1)), r = V2.row(F2(g, 2));
+      const Eigen::Vector3d child = (q - p).cross(r - p);
+      EXPECT_NEAR(child.cross(n).norm(), 0.0, 1e-12);
+      EXPECT_GT(child.dot(n), 0.0);
+    }
+  }
+  int count = 0;
+  EXPECT_EQ(vertex_components(static_cast<int>(V2.rows()), F2, &count).size(), V2.rows());
+  EXPECT_EQ(count, 1);  // midpoints are shared across edges: no cracks
 }

@@ -4,6 +4,7 @@
 #include "sdstylize/laplacian.h"
 #include "sdstylize/mesh_diagnosis.h"
 #include "sdstylize/sparse_cholesky.h"
+#include "sdstylize/subdivision.h"
 
 #include <algorithm>
 #include <array>
@@ -200,6 +201,41 @@ BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& sk
   SparseCholesky solver;
   return bone_heat_weights(V, F, vertex_star(static_cast<int>(V.rows()), F),
                            bone_visibility(V, F, skeleton, bvh), solver, options);
+}
+
+BoneHeat surface_bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& skeleton,
+                                   const BoneHeatOptions& options) {
+  Vertices V_fine = V;
+  Faces F_fine = F;
+  int levels = 0;
+  while (levels < kWeightSubdivisionLevels && V_fine.rows() < kWeightVertices &&
+         F_fine.rows() > 0) {
+    midpoint_subdivision(Vertices(V_fine), Faces(F_fine), 1, V_fine, F_fine);
+    ++levels;
+  }
+  const BoneVisibility visibility =
+      bone_visibility(V_fine, F_fine, skeleton, TriangleBVH(V_fine, F_fine));
+  SparseCholesky solver;
+  BoneHeat heat =
+      bone_heat_weights(V_fine, F_fine, vertex_star(static_cast<int>(V_fine.rows()), F_fine),
+                        visibility, solver, options);
+  if (levels == 0) return heat;
+  heat.subdivision_levels = levels;
+  heat.fine_dominant.setZero(V_fine.rows());
+  for (int i = 0; i < heat.weights.outerSize(); ++i) {
+    double best = -1;
+    for (WeightMatrix::InnerIterator it(heat.weights, i); it; ++it)
+      if (it.value() > best) {
+        best = it.value();
+        heat.fine_dominant[i] = static_cast<int>(it.col());
+      }
+  }
+  const int n = static_cast<int>(V.rows());
+  heat.weights = WeightMatrix(heat.weights.topRows(n));
+  heat.detached.resize(static_cast<size_t>(n));
+  heat.hidden_vertices = 0;  // of V's own vertices
+  for (int i = 0; i < n; ++i) heat.hidden_vertices += !heat.detached[i] && !visibility.visible[i];
+  return heat;
 }
 
 }  // namespace sds

@@ -43,13 +43,17 @@ BodyAxes body_axes(const Skeleton& s) {
 }
 
 MeshProportions measure_proportions(const Vertices& V, const Rig& rig, const BodyAxes& axes) {
-  const SkeletonTemplate& t = *rig.skeleton.layout;
+  return measure_proportions(V, rig.dominant_bone, *rig.skeleton.layout, axes);
+}
+
+MeshProportions measure_proportions(const Vertices& V, const Eigen::VectorXi& dominant,
+                                    const SkeletonTemplate& t, const BodyAxes& axes) {
   Extent height, head, width;
   for (Eigen::Index i = 0; i < V.rows(); ++i) {
     const Eigen::Vector3d v = V.row(i);
     const double up = v.dot(axes.up);
     height.add(up);
-    const int j = rig.dominant_bone[i];
+    const int j = dominant[i];
     const BoneLabel label = t.bones[j].label;
     if (j == t.head_bone) head.add(up);
     if (label == BoneLabel::Body || label == BoneLabel::Shoulder || label == BoneLabel::Hip)

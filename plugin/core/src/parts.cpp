@@ -131,15 +131,20 @@ void attach_parts(const std::vector<AttachedPart>& parts, const Vertices& V, con
     Eigen::Matrix3d A =
         (XQ + lambda * similarity) * (QQ + lambda * Eigen::Matrix3d::Identity()).inverse();
     // A shear can turn a face by more than a right angle (a fold, to count_inverted_faces).
-    auto turns_a_face = [&] {
+    // (A rotation can too, past a right angle, where the anchors are too few to say how the
+    // part turns: then it only scales.)
+    auto turns_a_face = [&](const Eigen::Matrix3d& M) {
       for (int f : part.faces) {
         const Eigen::Vector3d a = V.row(F(f, 0)), e1 = Eigen::Vector3d(V.row(F(f, 1))) - a,
                               e2 = Eigen::Vector3d(V.row(F(f, 2))) - a;
-        if (e1.cross(e2).dot((A * e1).cross(A * e2)) < 0) return true;
+        if (e1.cross(e2).dot((M * e1).cross(M * e2)) < 0) return true;
       }
       return false;
     };
-    if (!(A.determinant() > 0) || !A.allFinite() || turns_a_face()) A = similarity;
+    if (!(A.determinant() > 0) || !A.allFinite() || turns_a_face(A))
+      A = turns_a_face(similarity)
+              ? Eigen::Matrix3d((scale > 0 ? scale : 1.0) * Eigen::Matrix3d::Identity())
+              : similarity;
     for (size_t s = 0; s < n; ++s) {
       const int i = part.vertices[s];
       X.row(i) = (x_mean + A * (Eigen::Vector3d(V.row(i)) - q_mean)).transpose();

@@ -5,6 +5,7 @@
 #include "sdstylize/energy_solve.h"
 #include "sdstylize/laplacian.h"
 #include "sdstylize/parts.h"
+#include "sdstylize/subdivision.h"
 
 #include <Eigen/SparseCholesky>
 
@@ -131,7 +132,15 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
                         " follow their nearest bone");
 
   const TriangleBVH bvh = bvh_build.get();
-  const BoneVisibility visibility = bone_visibility(V, F, setup_.skeleton, bvh);
+  // A coarse mesh's weights are those of a finer sampling of its surface.
+  const bool coarse = n < kWeightVertices;
+  BoneVisibility visibility;
+  BoneHeat heat;
+  if (coarse)
+    heat = surface_bone_heat_weights(V, F, setup_.skeleton);
+  else
+    visibility = bone_visibility(V, F, setup_.skeleton, bvh);
+  const std::vector<char>& sees_no_bone = coarse ? heat.detached : visibility.detached;
   // Detached parts follow their bones: components that see no bone, and small separate parts
   // (eyes, teeth: under kSmallPart of the area). No sphere, capsule or smoothing term reshapes
   // them sensibly: the head sphere would flatten an eyeball onto the skull, smoothing shrink it.
@@ -149,7 +158,7 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
     const int c = diagnosis_.vertex_component[i];
     const bool small =
         c >= 0 && diagnosis_.component_count > 1 && part_area[c] < kSmallPart * part_area.sum();
-    detached[i] = detached[i] || visibility.detached[i] || small;
+    detached[i] = detached[i] || sees_no_bone[i] || small;
     if (detached[i]) setup_.smoothing_weight[i] = 0;
   }
   const TermWeights& w = setup_.weights;
@@ -158,7 +167,9 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   smooth_ = w.smooth * scale * setup_.smoothing_weight;
   one_ring_analysis.get();
 
-  BoneHeat heat = bone_heat_weights(V, F, star.get(), visibility, one_ring);
+  if (!coarse) heat = bone_heat_weights(V, F, star.get(), visibility, one_ring);
+  measure_levels_ = heat.subdivision_levels;
+  fine_dominant_ = std::move(heat.fine_dominant);
   hidden_count_ = heat.hidden_vertices;
   if (heat.hidden_vertices > 0)
     warnings_.push_back(count_text(heat.hidden_vertices, "vertices") +
@@ -169,7 +180,7 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   marks_ = marked_bones(rig_, setup_.marked);
   for (char m : setup_.marked) marked_count_ += m ? 1 : 0;
   axes_ = body_axes(setup_.skeleton);
-  measured_input_ = measure_proportions(V, rig_, axes_);
+  measured_input_ = measure(V);
   body_width_ = std::max(measured_input_.body_width, shoulder_width(setup_.skeleton));
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     if (rig_.dominant_bone[i] == setup_.skeleton.layout->head_bone)
@@ -268,9 +279,17 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   r.times.solve = clock.lap();
 
   r.measured_input = measured_input_;
-  r.measured_output = measure_proportions(r.V, rig_, axes_);
+  r.measured_output = measure(r.V);
   r.inverted_faces = count_inverted_faces(setup_.V, r.V, setup_.F);
   return r;
+}
+
+MeshProportions Stylizer::measure(const Vertices& X) const {
+  if (measure_levels_ == 0) return measure_proportions(X, rig_, axes_);
+  Vertices X_fine;
+  Faces F_fine;
+  midpoint_subdivision(X, setup_.F, measure_levels_, X_fine, F_fine);
+  return measure_proportions(X_fine, fine_dominant_, *setup_.skeleton.layout, axes_);
 }
 
 int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {

@@ -29,6 +29,10 @@ struct BoneHeat {
   /// Vertices of those components and unreferenced vertices: parts outside the body (eyes,
   /// accessories) that should follow their bone rather than be reshaped.
   std::vector<char> detached;
+  /// Solved on a midpoint subdivision (surface_bone_heat_weights): its levels (0: on the mesh
+  /// itself), and the bone with the largest weight at each of its vertices (the mesh's first).
+  int subdivision_levels = 0;
+  Eigen::VectorXi fine_dominant;
 };
 
 /// Which bones each vertex sees (the first half of bone_heat_weights, and most of its time).
@@ -59,6 +63,19 @@ BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const SparseMatrix
 /// components that see no bone take their nearest bone, visible or not.
 BoneHeat bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& skeleton,
                            const TriangleBVH& bvh, const BoneHeatOptions& options = {});
+
+/// Meshes with fewer vertices get their weights from a midpoint subdivision with at least this
+/// many (at most kWeightSubdivisionLevels levels): the heat solve and the nearest visible bone
+/// are sampled at the vertices, so a 150-vertex character's weights otherwise differ from its
+/// 8,000-vertex original's by up to 0.67 (L1, per vertex), and its SD shape by 3% of the height.
+constexpr int kWeightVertices = 2500;
+constexpr int kWeightSubdivisionLevels = 4;
+
+/// bone_heat_weights of (V, F) solved on its midpoint subdivision (midpoint_subdivision) until
+/// it has kWeightVertices vertices, the rows of V's own vertices kept: weights of the surface
+/// rather than of its sampling. Unsubdivided when V has that many already.
+BoneHeat surface_bone_heat_weights(const Vertices& V, const Faces& F, const Skeleton& skeleton,
+                                   const BoneHeatOptions& options = {});
 
 /// Nearest point of segment a-b to v, as its parameter t in [0, 1].
 inline double segment_parameter(const Eigen::Vector3d& v, const Eigen::Vector3d& a,

@@ -42,7 +42,7 @@ struct EmbeddingTimings {
 
 /// Above this cost no template fits the mesh plausibly. The cost is the discrete search's
 /// penalty (a sum of dimensionless terms, each about 1 for one clearly wrong feature, see
-/// embedding_search.cpp). Measured: 0.06 to 0.46 on the sample characters (CGAL, procedural,
+/// embedding/search.cpp). Measured: 0.06 to 0.46 on the sample characters (CGAL, procedural,
 /// anny; the rearing elephant 0.44), 0.69 for a cube, 0.72 for a 10:1 stick, 1.15 for a torus;
 /// the other template of a character costs 0.38 to 1.8. Stubby cylinders (5:1) pass at 0.14.
 inline constexpr double kImplausibleEmbeddingCost = 0.6;
@@ -55,7 +55,7 @@ struct Embedding {
   /// Its layout is &biped_template() or &quadruped_template().
   Skeleton skeleton;
   double cost = 0;
-  /// The cost's terms by name (see embedding_search.cpp), for diagnostics.
+  /// The cost's terms by name (see embedding/search.cpp), for diagnostics.
   std::map<std::string, double> cost_terms;
   /// Detected (or given) axes, named like "+Y".
   std::string up, facing;
@@ -203,7 +203,7 @@ MirrorPlane best_mirror_plane(const DistanceField& field, const Vertices& V);
 /// The discrete embedding (Sec. 3.2): template extremities (hands, feet, head; paws, snout,
 /// tail) on graph extremities and the two junctions (pelvis and neck; pelvis and chest) on
 /// graph nodes, chosen among the candidate up axes to minimize the penalty documented in
-/// embedding_search.cpp. A quadruped's pelvis-to-chest direction is held to `forward` when it
+/// embedding/search.cpp. A quadruped's pelvis-to-chest direction is held to `forward` when it
 /// is given. Left and right are not decided here.
 struct DiscreteEmbedding {
   const SkeletonTemplate* layout = nullptr;

@@ -27,6 +27,9 @@ struct MeshProportions {
 /// Measures V (the input, or an output with the input's connectivity) with the rig's
 /// vertex-to-bone assignment.
 MeshProportions measure_proportions(const Vertices& V, const Rig& rig, const BodyAxes& axes);
+/// The same with the vertex-to-bone assignment given: `dominant` bone per vertex of V.
+MeshProportions measure_proportions(const Vertices& V, const Eigen::VectorXi& dominant,
+                                    const SkeletonTemplate& t, const BodyAxes& axes);
 
 /// A sliver in V: its height is below 2% of its longest edge. Its normal turns over when a
 /// vertex crosses the near-straight opposite side by that height (CGAL's man has three, under

@@ -123,6 +123,9 @@ class Stylizer {
   /// untangled vertex by vertex (untangle). The
   /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
+  /// measure_proportions of X (V or an output), on the weights' subdivision for a coarse mesh:
+  /// the extents of its bones' regions, not of where its few vertices happen to lie.
+  MeshProportions measure(const Vertices& X) const;
   /// Last, one vertex at a time: each vertex of a folded face moves toward its neighbours' mean
   /// where that leaves fewer folded faces around it. Returns the folded faces left.
   int untangle(Eigen::MatrixXd& X) const;
@@ -139,6 +142,9 @@ class Stylizer {
   BodyAxes axes_;
   MeshProportions measured_input_;
   std::vector<int> head_bound_;  // vertices whose dominant bone is the head
+  // A coarse mesh is measured on the subdivision its weights were solved on, with its bones.
+  int measure_levels_ = 0;
+  Eigen::VectorXi fine_dominant_;
   double body_width_ = 0;   // Eq. 1's body width: the torso's on the mesh, at least the shoulders'
   SparseMatrix L_, Lt_;     // uniform Laplacian of Eq. 10, and its transpose
   Eigen::VectorXd smooth_;  // per-vertex weight of Eq. 10 (w_s w_i (l / h)^4)
