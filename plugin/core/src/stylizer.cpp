@@ -406,10 +406,12 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
       best = X;
     }
   }
-  // Where neither removes them, the targets fold the region outright: flatten it into the
-  // membrane its boundary spans (every vertex at its neighbours' mean, as in Tutte's embedding,
-  // which cannot fold inside a convex boundary), a ring wider each round.
-  for (int round = 0; round < kRounds && fewest > 0; ++round) {
+  // Where neither removes them, the targets fold the region outright: on a coarse mesh,
+  // flatten it into the membrane its boundary spans (every vertex at its neighbours' mean, as
+  // in Tutte's embedding, which cannot fold inside a convex boundary), a ring wider each round.
+  // (On a dense one the flat patch shows: a dent across the CGAL man's eye at rho_H 1.5.)
+  const bool coarse = n < kWeightVertices;
+  for (int round = 0; coarse && round < kRounds && fewest > 0; ++round) {
     X = best;
     faces = inverted();
     std::vector<int> region = flattened_region(faces, round + 1);

@@ -119,8 +119,8 @@ class Stylizer {
   /// with the rest fixed, until it is fold-free or the smoothing is nearly gone there. Folds
   /// that outlast the cut are in the targets themselves (two bones' maps blended too steeply,
   /// on coarse meshes whose smoothing is all but gone): then the region is stiffened instead,
-  /// by 4x more smoothing each round. Folds left after that are flattened (flatten), then
-  /// untangled vertex by vertex (untangle). The
+  /// by 4x more smoothing each round. Folds left after that are flattened on a coarse mesh
+  /// (flatten), then untangled vertex by vertex (untangle). The
   /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
   /// measure_proportions of X (V or an output), on the weights' subdivision for a coarse mesh:
