@@ -38,6 +38,52 @@ void save_text(const QString& path, const std::string& text) {
     throw sds::Error("cannot write the skeleton to \"" + path.toStdString() + "\"");
 }
 
+/// The bone-weight attributes (NAME -> values per caller vertex) as the welded mesh's weight
+/// matrix on `layout`'s bones: a welded vertex takes its first copy's weights, a bone without an
+/// attribute weighs 0. The core checks the values.
+sds::WeightMatrix weight_matrix(const std::map<std::string, Eigen::VectorXd>& attributes,
+                                const sds::WeldedMesh& welded,
+                                const sds::SkeletonTemplate& layout) {
+  Eigen::MatrixXd caller = Eigen::MatrixXd::Zero(welded.welded_of.size(), layout.bone_count());
+  for (const auto& [name, values] : attributes) {
+    const int bone = layout.bone_index(name);
+    if (bone < 0) {
+      std::string bones;
+      for (const sds::BoneSpec& b : layout.bones) bones += (bones.empty() ? "" : ", ") + b.name;
+      throw sds::Error("the vertex attribute " + sds::meshlab::kBoneWeightPrefix + name +
+                       " names no bone of the " + layout.name + " template; its bones are " +
+                       bones);
+    }
+    caller.col(bone) = values;
+  }
+  const Eigen::MatrixXd w = welded.first_copy(caller);
+  std::vector<Eigen::Triplet<double>> entries;
+  for (Eigen::Index i = 0; i < w.rows(); ++i)
+    for (Eigen::Index j = 0; j < w.cols(); ++j)
+      if (w(i, j) != 0.0) entries.emplace_back(i, j, w(i, j));
+  sds::WeightMatrix matrix(w.rows(), w.cols());
+  matrix.setFromTriplets(entries.begin(), entries.end());
+  return matrix;
+}
+
+/// Bone j's map from the input skeleton to the target one, without the signature stretch:
+/// a'_j + k_j (along the bone) + R_j (across it), applied to p - a_j.
+Matrix44m bone_transform(const sds::Skeleton& input, const sds::Skeleton& target,
+                         const sds::TargetSkeleton& scales, int j) {
+  const Eigen::Vector3d a = input.a(j), d = (input.b(j) - input.a(j)).normalized();
+  const Eigen::Matrix3d along = d * d.transpose();
+  const Eigen::Matrix3d linear = scales.length_scale[j] * along +
+                                 scales.width_scale[j] * (Eigen::Matrix3d::Identity() - along);
+  const Eigen::Vector3d offset = target.a(j) - linear * a;
+  Matrix44m m;
+  m.SetIdentity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) m[r][c] = linear(r, c);
+    m[r][3] = offset[r];
+  }
+  return m;
+}
+
 QString html_paper() {
   return "<br><br>Shen, Lo, Huang, Chen, <i>SD-style conversion of 3D character models</i> "
          "(National Taiwan University); bone weights: Baran, Popovi&#263;, <i>Automatic rigging "
@@ -181,6 +227,13 @@ RichParameterList FilterSDStylizationPlugin::initParameterList(const QAction*, c
       "after a template joint (pelvis, head, l_hand, ...) pins that joint and the automatic "
       "embedding finds the rest; all joints named: that skeleton."));
   list.addParam(RichBool(
+      "use_weight_attributes", false, "Bone weights from vertex attributes",
+      "Take the bone weights from per-vertex scalar attributes named bone_weight_ and a bone of "
+      "the template (bone_weight_l_thigh, bone_weight_head, ...; a bone without one weighs 0), "
+      "for example a rig's skin weights summed per template bone, instead of computing them by "
+      "heat diffusion (that phase is skipped). Weights must be >= 0 and each vertex's must sum "
+      "to more than 0; they are normalised to sum 1."));
+  list.addParam(RichBool(
       "inspection_layers", false, "Add inspection layers",
       "Add layers showing the input and target skeletons (edge meshes) and the bone weights "
       "(colours on a copy of the input)."));
@@ -244,6 +297,7 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
     throw MLException(
         "SD Stylization: use_quality_as_importance needs per-vertex quality, "
         "and the mesh has none (compute or paint one first)");
+  const bool use_attributes = par.getBool("use_weight_attributes");
   const QString save_path = par.getSaveFileName("save_skeleton_file");
   if (!save_path.isEmpty() && !QFileInfo(save_path).absoluteDir().exists())
     throw sds::Error("cannot write the skeleton to \"" + save_path.toStdString() +
@@ -269,6 +323,15 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   const sds::meshlab::MeshMatrices mm = sds::meshlab::to_matrices(mesh.cm);
   Eigen::VectorXd quality;
   if (use_quality) quality = sds::meshlab::vertex_quality(mesh.cm, mm);
+  std::map<std::string, Eigen::VectorXd> bone_weights;
+  if (use_attributes) {
+    bone_weights = sds::meshlab::bone_weight_attributes(mesh.cm, mm);
+    if (bone_weights.empty())
+      throw MLException(
+          "SD Stylization: use_weight_attributes needs per-vertex scalar attributes named "
+          "bone_weight_ and a template bone (bone_weight_l_thigh, ...), and the mesh has none: "
+          "add them or turn use_weight_attributes off for the heat weights");
+  }
 
   sds::meshlab::Digest digest;
   digest.add(mm.V.data(), sizeof(double) * mm.V.size());
@@ -277,6 +340,11 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
   digest.add(quality.data(), sizeof(double) * quality.size());
   digest.add_value(setup.weights);
   digest.add_value(setup.head_radius);
+  digest.add_value(use_attributes);
+  for (const auto& [name, values] : bone_weights) {
+    digest.add(name.data(), name.size() + 1);
+    digest.add(values.data(), sizeof(double) * values.size());
+  }
   const bool embed = skeleton_path.isEmpty();
   if (embed) {
     for (const std::string& option : {embedding.skeleton_template, embedding.up})
@@ -330,6 +398,8 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       setup.skeleton = found->skeleton;
       cached_embedding_ = found;
     }
+    if (use_attributes)
+      setup.bone_weights = weight_matrix(bone_weights, *welded, *setup.skeleton.layout);
     progress(cb, 10, "SD Stylization: bone weights and factorization");
     cached_stylizer_ = std::make_shared<const sds::Stylizer>(std::move(setup));
     cached_setup_ = digest.value();
@@ -367,7 +437,7 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       a.head(), r.measured_output.head(), r.measured_input.head(), stylizer.marked_vertex_count(),
       r.inverted_faces, reuse ? "re-solved" : "solved",
       reuse ? r.times.solve : r.times.weights + r.times.assembly + r.times.factor + r.times.solve);
-  return {
+  std::map<std::string, QVariant> report = {
       {"head_proportion", a.head()},
       {"body_to_feet_proportion", a.body_to_feet()},
       {"body_width_proportion", a.body_width_ratio()},
@@ -420,6 +490,19 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       {"emphasis_without_selection",
        stylizer.marked_vertex_count() == 0 && (p.stretch > 0 || p.enlarge > 0)},
   };
+  // The target skeleton, and each bone's map to it (a 4x4 matrix): what a rig needs to move its
+  // joints to the SD mesh's rest pose.
+  const sds::Skeleton& input = stylizer.setup().skeleton;
+  const sds::SkeletonTemplate& layout = *input.layout;
+  for (int joint = 0; joint < layout.joint_count(); ++joint) {
+    const Eigen::Vector3d at = r.posed.joints.row(joint);
+    report["target_joint_" + layout.joint_names[joint]] =
+        QVariant::fromValue(Point3m(at.x(), at.y(), at.z()));
+  }
+  for (int bone = 0; bone < layout.bone_count(); ++bone)
+    report["bone_transform_" + layout.bones[bone].name] =
+        QVariant::fromValue(bone_transform(input, r.posed, r.target, bone));
+  return report;
 }
 
 MESHLAB_PLUGIN_NAME_EXPORTER(FilterSDStylizationPlugin)

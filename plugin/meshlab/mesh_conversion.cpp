@@ -44,6 +44,21 @@ Eigen::VectorXd vertex_quality(const CMeshO& m, const MeshMatrices& mm) {
   return q;
 }
 
+std::map<std::string, Eigen::VectorXd> bone_weight_attributes(const CMeshO& m,
+                                                              const MeshMatrices& mm) {
+  std::vector<std::string> names;
+  vcg::tri::Allocator<CMeshO>::GetAllPerVertexAttribute<Scalarm>(m, names);
+  std::map<std::string, Eigen::VectorXd> weights;
+  for (const std::string& name : names) {
+    if (name.rfind(kBoneWeightPrefix, 0) != 0) continue;
+    const auto h = vcg::tri::Allocator<CMeshO>::FindPerVertexAttribute<Scalarm>(m, name);
+    Eigen::VectorXd& w = weights[name.substr(kBoneWeightPrefix.size())];
+    w.resize(mm.vertex_of_row.size());
+    for (size_t r = 0; r < mm.vertex_of_row.size(); ++r) w[r] = h[mm.vertex_of_row[r]];
+  }
+  return weights;
+}
+
 void write_positions(CMeshO& m, const MeshMatrices& mm, const Vertices& V) {
   for (size_t r = 0; r < mm.vertex_of_row.size(); ++r)
     m.vert[mm.vertex_of_row[r]].P() = Point3m(V(r, 0), V(r, 1), V(r, 2));

@@ -6,6 +6,8 @@
 #include <sdstylize/types.h>
 
 #include <cstdint>
+#include <map>
+#include <string>
 #include <vector>
 
 namespace sds::meshlab {
@@ -23,6 +25,15 @@ MeshMatrices to_matrices(const CMeshO& m);
 
 /// Per-vertex quality of the live vertices, in the rows' order.
 Eigen::VectorXd vertex_quality(const CMeshO& m, const MeshMatrices& mm);
+
+/// Per-vertex scalar attributes named kBoneWeightPrefix + a template bone's name
+/// ("bone_weight_l_thigh") carry bone weights from outside (use_weight_attributes).
+inline const std::string kBoneWeightPrefix = "bone_weight_";
+
+/// Every per-vertex scalar attribute named kBoneWeightPrefix + NAME, as NAME -> values in the rows'
+/// order.
+std::map<std::string, Eigen::VectorXd> bone_weight_attributes(const CMeshO& m,
+                                                              const MeshMatrices& mm);
 
 /// Writes new positions back and updates normals and the bounding box.
 void write_positions(CMeshO& m, const MeshMatrices& mm, const Vertices& V);

@@ -238,8 +238,12 @@ class Prepared:
                 "relative_residual": float(values["relative_residual"]),
                 "reused_factorization": bool(values["reused_factorization"]),
             },
+            # The target skeleton's joints and bone maps (arrays) are the rig path's; the
+            # numbers stay.
             filter={
-                k: (v if isinstance(v, (bool, int, str)) else float(v)) for k, v in values.items()
+                k: (v if isinstance(v, (bool, int, str)) else float(v))
+                for k, v in values.items()
+                if not isinstance(v, np.ndarray)
             },
         )
 

@@ -56,3 +56,6 @@ if [[ ! -f build/samples/procedural/.stamp || "$(cat build/samples/procedural/.s
   "$PY" -m sdstylize.procedural build/samples/procedural >/dev/null
   echo "$want" >build/samples/procedural/.stamp
 fi
+
+# The glTF validator the rig tests run on every glTF they write (issue 11).
+ln -sfn "$(bash scripts/setup/gltf_validator.sh)" build/gltf-validator

@@ -8,6 +8,7 @@ packages=(
   qtbase5-dev libqt5opengl5-dev libeigen3-dev libglew-dev libgl-dev libglu1-mesa-dev
   libsuitesparse-dev libopenblas-dev nlohmann-json3-dev libgtest-dev
   clang-format python3-venv
+  nodejs npm
   xvfb xdotool openbox imagemagick x11-utils libosmesa6 libxrender1
 )
 

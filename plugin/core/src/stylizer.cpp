@@ -48,6 +48,36 @@ std::string count_text(int count, const char* what) {
 
 }  // namespace
 
+WeightMatrix normalized_bone_weights(const WeightMatrix& weights, int vertex_count,
+                                     const SkeletonTemplate& layout) {
+  if (weights.rows() != vertex_count || weights.cols() != layout.bone_count())
+    throw Error("the bone weights are " + std::to_string(weights.rows()) + " x " +
+                std::to_string(weights.cols()) + ", not one row per vertex (" +
+                std::to_string(vertex_count) + ") and one column per " + layout.name + " bone (" +
+                std::to_string(layout.bone_count()) + ")");
+  WeightMatrix out = weights;
+  out.makeCompressed();
+  for (int i = 0; i < vertex_count; ++i) {
+    double sum = 0;
+    for (WeightMatrix::InnerIterator it(out, i); it; ++it) {
+      if (!(std::isfinite(it.value()) && it.value() >= 0.0)) {
+        std::ostringstream s;
+        s << "the bone weight of vertex " << i << " on bone \"" << layout.bones[it.col()].name
+          << "\" is " << it.value() << ": bone weights must be finite and >= 0";
+        throw Error(s.str());
+      }
+      sum += it.value();
+    }
+    if (!(sum > 0))
+      throw Error("vertex " + std::to_string(i) +
+                  " has no bone weight (all its weights are 0): give every vertex a weight on "
+                  "some bone");
+    for (WeightMatrix::InnerIterator it(out, i); it; ++it) it.valueRef() /= sum;
+  }
+  out.prune(0.0);
+  return out;
+}
+
 void check_term_weights(const TermWeights& w) {
   check_weight("w_proportion", w.proportion);
   check_weight("w_head_sphere", w.head_sphere);
@@ -97,7 +127,8 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
         A_ = two_ring_pattern(star.get());
         solver_.analyze(A_);
       });
-    bvh_build = std::async(std::launch::async, [&] { return TriangleBVH(V, F); });
+    if (setup_.bone_weights.rows() == 0)
+      bvh_build = std::async(std::launch::async, [&] { return TriangleBVH(V, F); });
   }
   diagnosis_ = diagnose_mesh(V, F);
   slivers_.resize(F.rows());
@@ -130,8 +161,18 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
     warnings_.push_back(count_text(d.unreferenced_vertex_count, "unreferenced vertices") +
                         " follow their nearest bone");
 
-  const TriangleBVH bvh = bvh_build.get();
-  const BoneVisibility visibility = bone_visibility(V, F, setup_.skeleton, bvh);
+  // Given weights skip the bone heat, and with it the visibility that only the heat needs:
+  // only unreferenced vertices are then detached by it.
+  const bool given_weights = setup_.bone_weights.rows() > 0;
+  WeightMatrix weights;
+  BoneVisibility visibility;
+  if (given_weights) {
+    weights = normalized_bone_weights(setup_.bone_weights, n, *setup_.skeleton.layout);
+    visibility.detached.assign(n, 0);
+    for (int i = 0; i < n; ++i) visibility.detached[i] = diagnosis_.vertex_component[i] < 0;
+  } else {
+    visibility = bone_visibility(V, F, setup_.skeleton, bvh_build.get());
+  }
   // Detached parts follow their bones: components that see no bone, and small separate parts
   // (eyes, teeth: under kSmallPart of the area). No sphere, capsule or smoothing term reshapes
   // them sensibly: the head sphere would flatten an eyeball onto the skull, smoothing shrink it.
@@ -158,12 +199,15 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   smooth_ = w.smooth * scale * setup_.smoothing_weight;
   one_ring_analysis.get();
 
-  BoneHeat heat = bone_heat_weights(V, F, star.get(), visibility, one_ring);
-  hidden_count_ = heat.hidden_vertices;
-  if (heat.hidden_vertices > 0)
-    warnings_.push_back(count_text(heat.hidden_vertices, "vertices") +
-                        " see no bone; their weights come from their neighbours");
-  rig_ = bind_rig(V, setup_.skeleton, std::move(heat.weights), setup_.head_radius);
+  if (!given_weights) {
+    BoneHeat heat = bone_heat_weights(V, F, star.get(), visibility, one_ring);
+    hidden_count_ = heat.hidden_vertices;
+    if (heat.hidden_vertices > 0)
+      warnings_.push_back(count_text(heat.hidden_vertices, "vertices") +
+                          " see no bone; their weights come from their neighbours");
+    weights = std::move(heat.weights);
+  }
+  rig_ = bind_rig(V, setup_.skeleton, std::move(weights), setup_.head_radius);
   for (int i = 0; i < n; ++i)
     if (detached[i]) rig_.head_vertices[i] = rig_.limb_vertices[i] = 0;
   marks_ = marked_bones(rig_, setup_.marked);

@@ -60,6 +60,11 @@ struct StylizeSetup {
   Eigen::VectorXd smoothing_weight;  // w_i of Eq. 10, >= 0 (empty: all 1)
   TermWeights weights;
   double head_radius = 0.0;  // > 0 replaces the fitted head sphere radius
+  /// Bone weights from outside (n x bones of the skeleton's template, e.g. a rig's skin weights
+  /// summed per template bone): they replace the heat weights, and the bone-heat phase is
+  /// skipped. Non-negative, every row with a positive sum (rows are normalised to sum 1).
+  /// Empty: the heat weights.
+  WeightMatrix bone_weights;
   EnergySolve energy_solve = EnergySolve::Automatic;
 };
 
@@ -146,6 +151,11 @@ class Stylizer {
   std::vector<std::string> warnings_;
   PhaseTimes times_;
 };
+
+/// Throws Error naming the vertex and bone when `weights` (n x bone_count) has a negative or
+/// non-finite entry or a row summing to 0; returns it with every row summing to 1.
+WeightMatrix normalized_bone_weights(const WeightMatrix& weights, int vertex_count,
+                                     const SkeletonTemplate& layout);
 
 /// Throws Error naming the weight when a term weight is negative or not finite, or w_p is 0.
 void check_term_weights(const TermWeights& w);

@@ -29,6 +29,13 @@ struct WeldedMesh {
     for (Eigen::Index i = 0; i < welded_of.size(); ++i) out.row(i) = welded.row(welded_of[i]);
     return out;
   }
+  /// Per-vertex rows of the caller's vertices on the welded ones: each takes its first copy's.
+  template <class Matrix>
+  Matrix first_copy(const Matrix& rows) const {
+    Matrix out(V.rows(), rows.cols());
+    for (Eigen::Index i = welded_of.size() - 1; i >= 0; --i) out.row(welded_of[i]) = rows.row(i);
+    return out;
+  }
   /// A per-vertex flag of the caller's vertices on the welded ones: set when any copy has it.
   std::vector<char> any_copy(const std::vector<char>& flags) const;
   /// A per-vertex value of the caller's vertices on the welded ones: the least of the copies'.
