@@ -437,11 +437,18 @@ def test_parameter_defaults_are_the_filters():
     """sdstylize.Parameters mirrors the filter's parameters: same names, same defaults (the
     enums by name; the filter gives their index). The files are not parameters: the skeleton
     file and hints belong to the mesh (`prepare`), the layer has the filter save the skeleton
-    it used, and it writes no MeshLab layers."""
+    it used, and it writes no MeshLab layers. Weights from vertex attributes are the rig path's
+    (sdstylize.rig), which gives them with the mesh."""
     from sdfilter import mesh_set, procedural
 
     defaults = mesh_set(procedural("humanoid_A")).filter_parameter_values(sdstylize.FILTER)
-    not_parameters = {"skeleton_file", "skeleton_hints", "save_skeleton_file", "inspection_layers"}
+    not_parameters = {
+        "skeleton_file",
+        "skeleton_hints",
+        "save_skeleton_file",
+        "inspection_layers",
+        "use_weight_attributes",
+    }
     enums = {"template": TEMPLATES, "up_axis": UP_AXES}
     assert set(defaults) - not_parameters == set(Parameters.names())
     mirrored = sdstylize.Parameters()
