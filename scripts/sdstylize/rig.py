@@ -1,0 +1,381 @@
+"""Rigged characters in, animatable SD characters out (.gltf, .glb, .vrm).
+
+`convert` reads the skinned mesh (sdstylize.gltf), maps the rig's joints onto the biped
+template (sdstylize.rigmap), runs the filter on the positions and triangles with the rig's
+skeleton as its skeleton file and, by default, the rig's skin weights summed per template bone
+as its bone weights (`use_weight_attributes`: the bone heat is skipped), and writes the file back
+with:
+
+- the SD positions in the skin's own accessors (vertex order and every other attribute, texture,
+  material, morph target and node as they were) and the normals recomputed;
+- every joint moved to its SD rest position by its template bone's map from the input skeleton
+  to the target one (the filter's `bone_transform_*`), the joints' rotations kept, the inverse
+  bind matrices recomputed, the skin weights kept;
+- the animations: rotations as they were, translations scaled as their bones were (the root
+  joint's, the hips', by the height ratio, so that a walk strides at the SD legs' length).
+
+A rig that does not map falls back to the automatic skeleton and heat weights; its joints then
+move with the nearest bone of the embedded skeleton, and the report says why.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import pymeshlab
+
+from . import FILTER, load, meshio
+from . import gltf as gl
+from . import rigmap
+from .params import Parameters
+from .skeleton import BONES
+
+Weights = Literal["auto", "skin", "heat"]
+FORMAT = "sdstylize-rig-report"
+
+
+class RigError(ValueError):
+    """The rigged file cannot be converted as asked; the message says why and what to do."""
+
+
+@dataclass
+class RigReport:
+    input: str
+    output: str | None = None
+    status: str = "ok"
+    error: str | None = None
+    weights: str = ""
+    skeleton: str = ""  # "rig" or "automatic"
+    fallback: str | None = None  # why the rig was not used
+    convention: str = ""
+    swapped: list[str] = field(default_factory=list)
+    template_joints: dict[str, str] = field(default_factory=dict)
+    rig_joints: dict[str, str] = field(default_factory=dict)
+    height_ratio: float = 1.0
+    vertices: int = 0
+    joints: int = 0
+    animations: list[str] = field(default_factory=list)
+    parameters: dict[str, Any] = field(default_factory=dict)
+    filter: dict[str, Any] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"format": FORMAT, "version": 1, **self.__dict__}
+
+    def write(self, path: str | os.PathLike[str]) -> Path:
+        text = json.dumps(self.as_dict(), indent=2, allow_nan=False) + "\n"
+        return meshio.write_bytes_atomic(Path(path), text.encode())
+
+
+@dataclass
+class RigResult:
+    document: gl.Document
+    mesh: gl.SkinnedMesh  # the input's, in bind space
+    vertices: np.ndarray  # the SD positions (rows as mesh.vertices)
+    report: RigReport
+    skeleton: dict  # the skeleton file the filter used (input) as JSON
+    target: dict[str, np.ndarray]  # the target skeleton's joints
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        return self.document.save(path)
+
+
+@dataclass
+class _Rig:
+    """What the rig gave: its skeleton (None: the automatic one) and each node's bone."""
+
+    nodes: list[int]  # the nodes that move: skin joints and their mesh-less descendants
+    position: dict[int, np.ndarray]
+    skeleton: rigmap.TemplateSkeleton | None
+    mapping: rigmap.RigMap | None
+    reason: str | None
+
+
+def _rig(document: gl.Document, mesh: gl.SkinnedMesh, mapping_file) -> _Rig:
+    gltf = document.gltf
+    parent = document.parents()
+    world = document.world_matrices()
+    moving = set(mesh.joints)
+    changed = True
+    while changed:  # end joints outside the skin (HeadTop_End, ...) move too
+        changed = False
+        for i, node in enumerate(gltf.nodes):
+            if i not in moving and parent[i] in moving and node.mesh is None and node.camera is None:
+                moving.add(i)
+                changed = True
+    nodes = sorted(moving)
+    position = {n: world[n, :3, 3].copy() for n in nodes}
+    for c, n in enumerate(mesh.joints):
+        position[n] = mesh.bind[c, :3, 3].copy()
+    names = [node.name or f"node{i}" for i, node in enumerate(gltf.nodes)]
+    mapping = rigmap.read_mapping_file(mapping_file) if mapping_file else None
+    try:
+        rig = rigmap.map_rig(names, parent, nodes, gltf.extensions, mapping)
+        skeleton = rigmap.template_skeleton(
+            rig, names, parent, nodes, position, mesh.vertices, mesh.influences, mesh.joints
+        )
+    except rigmap.RigMapError as error:
+        if mapping is not None:
+            raise
+        return _Rig(nodes, position, None, None, str(error))
+    return _Rig(nodes, position, skeleton, rig, None)
+
+
+def convert(
+    source: str | os.PathLike[str],
+    output: str | os.PathLike[str] | None = None,
+    *,
+    weights: Weights = "auto",
+    mapping_file: str | os.PathLike[str] | None = None,
+    parameters: Parameters | None = None,
+    **changes: Any,
+) -> RigResult:
+    """Convert a rigged .gltf/.glb/.vrm; write it to `output` when given (same kinds)."""
+    load()
+    start = time.perf_counter()
+    timings: dict[str, float] = {}
+    parameters = (parameters or Parameters()).with_values(**changes)
+    if weights not in ("auto", "skin", "heat"):
+        raise RigError(f'weights must be "auto", "skin" or "heat", not {weights!r}')
+    try:
+        document = gl.Document.load(source)
+        mesh = gl.skinned_mesh(document)
+    except gl.GltfError as error:
+        raise RigError(str(error)) from error
+    timings["read"] = time.perf_counter() - start
+    clock = time.perf_counter()
+    try:
+        rig = _rig(document, mesh, mapping_file)
+    except rigmap.RigMapError as error:
+        raise RigError(str(error)) from error
+    if rig.skeleton is None and weights == "skin":
+        raise RigError(
+            f"--weights skin needs a rig that maps onto the biped template, and this one does "
+            f"not: {rig.reason}"
+        )
+    use_skin = rig.skeleton is not None and weights != "heat"
+    timings["map"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    bones = list(BONES["biped"])
+    filter_mesh = pymeshlab.Mesh(mesh.vertices, mesh.faces)
+    if use_skin:
+        summed = rigmap.bone_weights(mesh.influences, mesh.joints, rig.skeleton.node_bone, bones)
+        for c, bone in enumerate(bones):
+            filter_mesh.add_vertex_custom_scalar_attribute(
+                np.ascontiguousarray(summed[:, c]), f"bone_weight_{bone}"
+            )
+    meshes = pymeshlab.MeshSet()
+    meshes.add_mesh(filter_mesh)
+    with tempfile.TemporaryDirectory(prefix="sdstylize-rig-") as scratch:
+        skeleton_path = Path(scratch) / "rig.skeleton.json"
+        saved = Path(scratch) / "used.skeleton.json"
+        if rig.skeleton is not None:
+            skeleton_path.write_text(json.dumps(rig.skeleton.skeleton_json()))
+        kwargs = parameters.filter_kwargs(
+            skeleton_file=str(skeleton_path) if rig.skeleton is not None else "",
+            skeleton_hints="",
+            save_skeleton_file=str(saved),
+        )
+        kwargs["use_weight_attributes"] = use_skin
+        try:
+            values = meshes.apply_filter(FILTER, **kwargs)
+        except pymeshlab.PyMeshLabException as error:
+            raise RigError(meshio.one_line(error)) from error
+        used = json.loads(saved.read_text())
+    timings["filter"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    template = used["template"]
+    sd = meshes.current_mesh().vertex_matrix().copy()
+    input_joints = {k: np.asarray(v, float) for k, v in used["joints"].items()}
+    node_bone = (
+        rig.skeleton.node_bone
+        if rig.skeleton is not None
+        else _nearest_bones(rig.nodes, rig.position, input_joints, BONES[template])
+    )
+    transforms = {b: np.asarray(values[f"bone_transform_{b}"]) for b in BONES[template]}
+    target = {j: np.asarray(values[f"target_joint_{j}"]) for j in input_joints}
+    ratio = float(values["head_proportion"]) / float(values["input_head_proportion"])
+    moved = {
+        n: (transforms[node_bone[n]] @ np.r_[rig.position[n], 1.0])[:3] for n in rig.nodes
+    }
+    _write_skeleton(document, mesh, rig, moved, ratio)
+    _write_mesh(document, mesh, sd)
+    timings["write"] = time.perf_counter() - clock
+
+    names = [n.name or f"node{i}" for i, n in enumerate(document.gltf.nodes)]
+    report = RigReport(
+        input=str(source),
+        weights="skin" if use_skin else "heat",
+        skeleton="rig" if rig.skeleton is not None else "automatic",
+        fallback=None if rig.skeleton is not None else f"automatic skeleton: {rig.reason}",
+        convention=rig.mapping.convention if rig.mapping else "",
+        swapped=rig.skeleton.swapped if rig.skeleton else [],
+        template_joints=rig.skeleton.sources if rig.skeleton else {},
+        rig_joints={names[n]: node_bone[n] for n in rig.nodes},
+        height_ratio=ratio,
+        vertices=len(mesh.vertices),
+        joints=len(mesh.joints),
+        animations=[a.name or f"animation{i}" for i, a in enumerate(document.gltf.animations)],
+        parameters=parameters.as_dict(),
+        filter={k: v for k, v in values.items() if isinstance(v, (bool, int, float))},
+    )
+    result = RigResult(document, mesh, sd, report, used, target)
+    if output is not None:
+        clock = time.perf_counter()
+        output = Path(output)
+        if output.suffix.lower() not in gl.SUFFIXES:
+            raise RigError(f"{output}: a rigged character is written as .glb, .gltf or .vrm")
+        result.save(output)
+        report.output = str(output)
+        timings["save"] = time.perf_counter() - clock
+    timings["total"] = time.perf_counter() - start
+    report.timings = timings
+    return result
+
+
+def _nearest_bones(nodes, position, joints, bones) -> dict[int, str]:
+    """Each node's nearest bone of a skeleton (the automatic one's, for an unmapped rig)."""
+    out = {}
+    for n in nodes:
+        p = position[n]
+        best, best_d = None, np.inf
+        for name, (a, b) in bones.items():
+            a_, d = joints[a], joints[b] - joints[a]
+            t = np.clip((p - a_) @ d / max(d @ d, 1e-30), 0.0, 1.0)
+            dist = np.linalg.norm(p - a_ - t * d)
+            if dist < best_d:
+                best, best_d = name, dist
+        out[n] = best
+    return out
+
+
+def _write_skeleton(document, mesh, rig: _Rig, moved: dict[int, np.ndarray], ratio: float):
+    """Joints to their SD rest positions, inverse bind matrices, translation channels."""
+    gltf = document.gltf
+    parent = document.parents()
+    world = document.world_matrices()
+    column = {n: c for c, n in enumerate(mesh.joints)}
+    new_world = {}
+    for n in sorted(rig.nodes, key=lambda n: _depth(parent, n)):
+        base = mesh.bind[column[n]] if n in column else world[n]
+        new_world[n] = base.copy()
+        new_world[n][:3, 3] = moved[n]
+    old_translation, new_translation, roots = {}, {}, set()
+    for n in rig.nodes:
+        p = parent[n]
+        if p in new_world:
+            parent_world = new_world[p]
+        else:
+            parent_world = world[p] if p >= 0 else np.eye(4)
+            roots.add(n)
+        local = np.linalg.inv(parent_world) @ new_world[n]
+        node = gltf.nodes[n]
+        old_translation[n] = gl.local_matrix(node)[:3, 3].copy()
+        new_translation[n] = local[:3, 3]
+        if node.matrix is not None:
+            matrix = gl.local_matrix(node)
+            matrix[:3, 3] = local[:3, 3]
+            node.matrix = matrix.T.ravel().tolist()
+        else:
+            node.translation = [float(v) for v in local[:3, 3]]
+    for s in mesh.skins:
+        skin = gltf.skins[s]
+        if skin.inverseBindMatrices is None:
+            raise RigError("a skin has no inverse bind matrices: re-export the rig with them")
+        inverse = np.stack([np.linalg.inv(new_world[j]) for j in skin.joints])
+        document.write(skin.inverseBindMatrices, inverse.transpose(0, 2, 1).reshape(-1, 16))
+    # Translation channels: the rest translation moves, the motion around it scales.
+    users: dict[int, int] = {}
+    for animation in gltf.animations:
+        for channel in animation.channels:
+            users[animation.samplers[channel.sampler].output] = (
+                users.get(animation.samplers[channel.sampler].output, 0) + 1
+            )
+    for animation in gltf.animations:
+        for channel in animation.channels:
+            n = channel.target.node
+            if channel.target.path != "translation" or n not in new_translation:
+                continue
+            old, new = old_translation[n], new_translation[n]
+            if n in roots:
+                scale = ratio
+            else:
+                scale = np.linalg.norm(new) / np.linalg.norm(old) if np.linalg.norm(old) > 0 else 1.0
+            sampler = animation.samplers[channel.sampler]
+            values = document.read(sampler.output)
+            if sampler.interpolation == "CUBICSPLINE":
+                keyed = values.reshape(-1, 3, 3)
+                keyed[:, 1] = new + scale * (keyed[:, 1] - old)
+                keyed[:, 0] *= scale
+                keyed[:, 2] *= scale
+                values = keyed.reshape(-1, 3)
+            else:
+                values = new + scale * (values - old)
+            if users[sampler.output] > 1:
+                sampler.output = document.add_accessor_like(sampler.output, values)
+            else:
+                document.write(sampler.output, values)
+
+
+def _write_mesh(document: gl.Document, mesh: gl.SkinnedMesh, sd: np.ndarray) -> None:
+    """The SD positions into the skin's accessors, and normals recomputed: smooth across a
+    seam (copies of a position whose input normals agree), per copy on a hard edge."""
+    _, groups = np.unique(mesh.vertices, axis=0, return_inverse=True)
+    groups = groups.ravel()
+    welded = gl.vertex_normals(sd, mesh.faces, groups)
+    own = gl.vertex_normals(sd, mesh.faces, np.arange(len(sd)))
+    count = {p.position: document.gltf.accessors[p.position].count for p in mesh.primitives}
+    offsets = {p.position: p.offset for p in mesh.primitives}
+    for position, offset in offsets.items():
+        rows = slice(offset, offset + count[position])
+        document.write(position, sd[rows])
+        if position in mesh.normals:
+            accessor = mesh.normals[position]
+            before = document.read(accessor)
+            mean = np.zeros((groups.max() + 1, 3))
+            np.add.at(mean, groups[rows], before)
+            agree = np.einsum("ij,ij->i", before, mean[groups[rows]]) >= 0.999 * np.linalg.norm(
+                mean[groups[rows]], axis=1
+            )
+            normal = np.where(agree[:, None], welded[rows], own[rows])
+            missing = np.linalg.norm(normal, axis=1) == 0
+            normal[missing] = before[missing]
+            document.write(accessor, normal)
+
+
+def _depth(parent: list[int], node: int) -> int:
+    d = 0
+    while parent[node] >= 0:
+        node = parent[node]
+        d += 1
+    return d
+
+
+def skeleton_from_rig(
+    source: str | os.PathLike[str],
+    output: str | os.PathLike[str],
+    mapping_file: str | os.PathLike[str] | None = None,
+) -> tuple[Path, rigmap.TemplateSkeleton]:
+    """Write the skeleton file (for the filter's skeleton_file) of a rigged character."""
+    try:
+        document = gl.Document.load(source)
+        mesh = gl.skinned_mesh(document)
+        rig = _rig(document, mesh, mapping_file)
+    except (gl.GltfError, rigmap.RigMapError) as error:
+        raise RigError(str(error)) from error
+    if rig.skeleton is None:
+        raise RigError(
+            f"{source}: the rig does not map onto the biped template ({rig.reason}); leave "
+            "skeleton_file empty for the automatic skeleton"
+        )
+    text = json.dumps(rig.skeleton.skeleton_json(), indent=2) + "\n"
+    return meshio.write_bytes_atomic(Path(output), text.encode()), rig.skeleton
