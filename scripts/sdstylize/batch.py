@@ -37,7 +37,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from . import meshio, pictures, sweep
+from . import meshio, pictures, rig, sweep
 from .api import FilterError, prepare
 from .marks import MarksError, MarkSource
 from .meshio import MeshIOError
@@ -67,6 +67,8 @@ class Job:
     proxy: str = "auto"
     proxy_faces: int = 50_000
     pictures: bool = True
+    weights: str = "auto"  # a rigged input's bone weights (sdstylize.rig)
+    rig_map: Path | None = None
 
     def variants(self) -> list[sweep.Variant]:
         return sweep.expand(self.grid)
@@ -99,6 +101,8 @@ class Job:
             "proxy_faces": self.proxy_faces,
             "suffix": self.suffix,
             "pictures": self.pictures,
+            "weights": self.weights,
+            "rig_map": None if self.rig_map is None else meshio.file_digest(self.rig_map),
         }
         digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
         digest.update(meshio.file_digest(self.input).encode())
@@ -124,6 +128,8 @@ def convert(job: Job, key: str | None = None) -> list[dict[str, Any]]:
     next to the outputs.
     """
     key = key or job.key()
+    if rig.is_rigged(job.input):
+        return _convert_rigged(job, key)
     start = time.perf_counter()
     variants = job.variants()
     try:
@@ -159,6 +165,31 @@ def convert(job: Job, key: str | None = None) -> list[dict[str, Any]]:
         reports.append(report.as_dict())
     if job.pictures and len(variants) > 1 and results:
         sweep.write_sheet(prepared, results, job.grid, job.sheet_path())
+    return reports
+
+
+def _convert_rigged(job: Job, key: str) -> list[dict[str, Any]]:
+    """A rigged .gltf/.glb/.vrm: the rig path, one output file per variant."""
+    start = time.perf_counter()
+    reports = []
+    for variant in job.variants():
+        try:
+            result = rig.convert(
+                job.input,
+                job.output(variant),
+                weights=job.weights,  # type: ignore[arg-type]
+                mapping_file=job.rig_map,
+                parameters=job.parameters,
+                **variant.values,
+            )
+            report = rig.standard_report(result)
+            report.variant = variant.label or None
+            report.key = key
+        except Exception as error:
+            report = _failed(job, variant, _reason(error), key)
+        report.timings["total"] = time.perf_counter() - start
+        report.write(job.report_path(variant))
+        reports.append(report.as_dict())
     return reports
 
 

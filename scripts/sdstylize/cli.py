@@ -3,6 +3,10 @@
     sdstylize IN -o OUT [--head-proportion 2 ...]        one mesh (a list of values: a sweep)
     sdstylize batch DIR -o OUTDIR [--workers N] [...]     every mesh of a folder
     sdstylize run-mlx SCRIPT IN -o OUT                    a MeshLab .mlx filter script
+    sdstylize skeleton-from-rig IN -o OUT.skeleton.json   a rigged character's skeleton file
+
+A rigged .gltf/.glb/.vrm input (one with a skinned mesh) goes through the rig path
+(sdstylize.rig): the output is the same kind of file, rigged and animatable.
 
 Exit status: 0 when everything converted, 1 when a mesh (or variant) failed, 2 for a usage
 error.
@@ -18,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import batch, meshio, mlx, plugin_origin, sweep
+from . import batch, meshio, mlx, plugin_origin, rig, sweep
 from .marks import (
     BoxMarks,
     ColorMarks,
@@ -32,7 +36,7 @@ from .params import TEMPLATES, UP_AXES, ParameterError, Parameters
 from .proxy import AUTO_VERTICES, DEFAULT_FACES
 from .report import Report, summary_csv
 
-_COMMANDS = ("batch", "run-mlx")
+_COMMANDS = ("batch", "run-mlx", "skeleton-from-rig")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -44,6 +48,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _batch(args[1:])
         if command == "run-mlx":
             return _run_mlx(args[1:])
+        if command == "skeleton-from-rig":
+            return _skeleton_from_rig(args[1:])
         return _single(args)
     except KeyboardInterrupt:
         print(
@@ -274,6 +280,24 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-pictures", action="store_true", help="skip the before/after pictures and sheets"
     )
+    rigged = parser.add_argument_group(
+        "rigged characters (.gltf, .glb, .vrm with a skinned mesh: the output is rigged too)"
+    )
+    rigged.add_argument(
+        "--weights",
+        choices=("auto", "skin", "heat"),
+        default="auto",
+        help="the bone weights: the rig's skin weights summed per template bone (skin), or "
+        "the filter's heat weights (heat); auto = skin when the rig maps onto the template",
+    )
+    rigged.add_argument(
+        "--rig-map",
+        type=Path,
+        metavar="FILE",
+        help='a mapping file for rigs named otherwise: {"format": "sdstylize-rig-map", '
+        '"version": 1, "bones": {"hips": "JOINT", "leftUpperArm": "JOINT", ...}} (VRM '
+        "humanoid bone names)",
+    )
 
 
 def _positive_int(text: str) -> int:
@@ -385,6 +409,8 @@ def _job_for(
         proxy=args.proxy,
         proxy_faces=args.proxy_faces,
         pictures=not args.no_pictures,
+        weights=args.weights,
+        rig_map=args.rig_map,
     )
 
 
@@ -403,7 +429,11 @@ def _single(argv: Sequence[str]) -> int:
     parameters, grid, marks = _settings(args, parser)
     out: Path = args.output
     try:
-        meshio.check_writable_suffix(out)
+        if rig.is_rigged(args.input):
+            if out.suffix.lower() not in (".glb", ".gltf", ".vrm"):
+                parser.error(f"{args.input} is rigged: write it as .glb, .gltf or .vrm")
+        else:
+            meshio.check_writable_suffix(out)
         job = _job_for(
             args,
             parameters,
@@ -454,6 +484,8 @@ def _batch(argv: Sequence[str]) -> int:
             )
 
         def make(source: Path) -> batch.Job:
+            own = source.suffix.lower()
+            rigged = own in (".gltf", ".glb", ".vrm") and rig.is_rigged(source)
             return _job_for(
                 args,
                 parameters,
@@ -462,7 +494,7 @@ def _batch(argv: Sequence[str]) -> int:
                 source,
                 args.output,
                 source.stem,
-                suffix or source.suffix.lower(),
+                own if rigged and suffix not in (".gltf", ".glb", ".vrm") else suffix or own,
                 None,
                 tuple(args.skeleton_dir),
                 None,
@@ -511,10 +543,34 @@ def _run_mlx(argv: Sequence[str]) -> int:
     return 0
 
 
+def _skeleton_from_rig(argv: Sequence[str]) -> int:
+    parser = argparse.ArgumentParser(
+        prog="sdstylize skeleton-from-rig",
+        description="Write the skeleton file (the filter's skeleton_file, the MeshLab "
+        "dialog's Skeleton file) of a rigged .gltf/.glb/.vrm character: its joints mapped onto "
+        "the biped template.",
+    )
+    parser.add_argument("input", type=Path, help="the rigged character")
+    parser.add_argument("-o", "--output", type=Path, required=True, help="the .json to write")
+    parser.add_argument("--rig-map", type=Path, metavar="FILE", help="a mapping file")
+    args = parser.parse_args(argv)
+    try:
+        path, skeleton = rig.skeleton_from_rig(args.input, args.output, args.rig_map)
+    except rig.RigError as error:
+        print(f"sdstylize skeleton-from-rig: error: {error}", file=sys.stderr)
+        return 1
+    print(f"wrote {path}")
+    for joint, source in skeleton.sources.items():
+        print(f"  {joint:<11} <- {source}")
+    return 0
+
+
 def _describe(report: Report) -> str:
     variant = f" [{report.variant}]" if report.variant else ""
     if report.status == "failed":
         return f"FAILED {report.input}{variant}: {report.error}"
+    if report.rig:
+        return _describe_rig(report, variant)
     measured = report.measured["output"]
     asked = report.parameters["head_proportion"]
     return (
@@ -533,4 +589,22 @@ def _describe_skeleton(skeleton: dict[str, Any]) -> str:
     return (
         f"embedded {skeleton['template']} skeleton (cost {skeleton['embedding_cost']:.2f}, "
         f"up {skeleton['up_axis']}) written to {skeleton['saved']}"
+    )
+
+
+def _describe_rig(report: Report, variant: str) -> str:
+    r = report.rig
+    measured = report.measured["output"]
+    how = (
+        f"{r['skeleton']} skeleton, {r['weights']} weights"
+        + (f", {r['convention']}" if r["convention"] else "")
+        + (f", sides swapped: {', '.join(r['swapped'])}" if r["swapped"] else "")
+    )
+    return (
+        f"wrote {report.output}{variant} (rigged: {r['joints']} joints, "
+        f"{len(r['animations'])} animations, {report.mesh['output_vertices']:,} vertices): "
+        f"head proportion {measured['head_proportion']:.3g} measured, height ratio "
+        f"{r['height_ratio']:.3g}, {report.quality['inverted_faces']} inverted faces, "
+        f"{report.timings.get('total', 0.0):.2f} s; {how}"
+        + (f"\n  {r['fallback']}" if r["fallback"] else "")
     )

@@ -103,10 +103,20 @@ class Document:
             values = np.maximum(values, -1.0)
         if accessor.sparse is not None:
             sparse = accessor.sparse
-            at = self._raw(sparse.indices.bufferView, sparse.indices.byteOffset,
-                           sparse.indices.componentType, sparse.count, 1)[:, 0]
-            new = self._raw(sparse.values.bufferView, sparse.values.byteOffset,
-                            accessor.componentType, sparse.count, values.shape[1])
+            at = self._raw(
+                sparse.indices.bufferView,
+                sparse.indices.byteOffset,
+                sparse.indices.componentType,
+                sparse.count,
+                1,
+            )[:, 0]
+            new = self._raw(
+                sparse.values.bufferView,
+                sparse.values.byteOffset,
+                accessor.componentType,
+                sparse.count,
+                values.shape[1],
+            )
             new = new.astype(np.float64)
             if accessor.normalized:
                 new /= np.iinfo(_COMPONENT[accessor.componentType]).max
@@ -299,11 +309,12 @@ class SkinnedMesh:
     bind: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 4)))  # per joint
 
 
-
 def skinned_mesh(document: Document) -> SkinnedMesh:
     """Every skinned primitive of the document as one mesh (GltfError when there is none)."""
     gltf = document.gltf
-    skinned = [(i, n) for i, n in enumerate(gltf.nodes) if n.mesh is not None and n.skin is not None]
+    skinned = [
+        (i, n) for i, n in enumerate(gltf.nodes) if n.mesh is not None and n.skin is not None
+    ]
     if not skinned:
         raise GltfError(
             f"{document.path}: no skinned mesh (no node with both a mesh and a skin): give a "
@@ -319,7 +330,7 @@ def skinned_mesh(document: Document) -> SkinnedMesh:
             inverse = np.tile(np.eye(4), (len(skin.joints), 1, 1))
         else:
             inverse = document.read(skin.inverseBindMatrices).reshape(-1, 4, 4).transpose(0, 2, 1)
-        for node, matrix in zip(skin.joints, inverse):
+        for node, matrix in zip(skin.joints, inverse, strict=True):
             if np.isnan(bind[column[node], 0, 0]):
                 bind[column[node]] = np.linalg.inv(matrix)
     vertex_blocks, face_blocks, influence_blocks = [], [], []
@@ -342,7 +353,10 @@ def skinned_mesh(document: Document) -> SkinnedMesh:
                 vertices = document.read(position)
                 influence = np.zeros((len(vertices), len(joints)))
                 for j_name, w_name in (("JOINTS_0", "WEIGHTS_0"), ("JOINTS_1", "WEIGHTS_1")):
-                    j_acc, w_acc = getattr(attributes, j_name, None), getattr(attributes, w_name, None)
+                    j_acc, w_acc = (
+                        getattr(attributes, j_name, None),
+                        getattr(attributes, w_name, None),
+                    )
                     if j_acc is None or w_acc is None:
                         continue
                     slots = document.read_int(j_acc)
@@ -402,20 +416,16 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray, groups: np.ndarray) 
 
 def animation_times(document: Document, animation: int) -> tuple[float, float]:
     """The first and last key time of an animation."""
-    inputs = [
-        document.read(s.input)[:, 0] for s in document.gltf.animations[animation].samplers
-    ]
+    inputs = [document.read(s.input)[:, 0] for s in document.gltf.animations[animation].samplers]
     return min(float(t[0]) for t in inputs), max(float(t[-1]) for t in inputs)
 
 
 def _sample(document: Document, sampler: pygltflib.AnimationSampler, path: str, t: float):
     times = document.read(sampler.input)[:, 0]
     values = document.read(sampler.output)
-    cubic = sampler.interpolation == "CUBICSPLINE"
-    if cubic:
+    if sampler.interpolation == "CUBICSPLINE":  # (in-tangent, value, out-tangent) per key
         values = values.reshape(len(times), 3, -1)[:, 1]
-    else:
-        values = values.reshape(len(times), -1)
+    values = values.reshape(len(times), -1)
     if t <= times[0]:
         return values[0]
     if t >= times[-1]:
@@ -467,6 +477,7 @@ def pose(document: Document, mesh: SkinnedMesh, animation: int | None, t: float)
     skinning = joint_world @ np.linalg.inv(mesh.bind)
     homogeneous = np.c_[mesh.vertices, np.ones(len(mesh.vertices))]
     per_joint = np.einsum("jab,nb->jna", skinning[:, :3, :], homogeneous)
-    posed = np.einsum("nj,jna->na", mesh.influences / mesh.influences.sum(1, keepdims=True),
-                      per_joint)
+    posed = np.einsum(
+        "nj,jna->na", mesh.influences / mesh.influences.sum(1, keepdims=True), per_joint
+    )
     return posed, joint_world[:, :3, 3]

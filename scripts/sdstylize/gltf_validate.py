@@ -20,7 +20,8 @@ const bytes = new Uint8Array(fs.readFileSync(file));
 validator.validateBytes(bytes, {
   uri: path.basename(file), maxIssues: 200,
   externalResourceFunction: (uri) => new Promise((resolve, reject) => {
-    try { resolve(new Uint8Array(fs.readFileSync(path.join(path.dirname(file), decodeURIComponent(uri))))); }
+    const at = path.join(path.dirname(file), decodeURIComponent(uri));
+    try { resolve(new Uint8Array(fs.readFileSync(at))); }
     catch (e) { reject(e.toString()); }
   }),
 }).then((report) => console.log(JSON.stringify(report)),
@@ -30,7 +31,11 @@ validator.validateBytes(bytes, {
 
 def validator_path() -> Path:
     configured = os.environ.get("SDSTYLIZE_GLTF_VALIDATOR")
-    path = Path(configured) if configured else Path(__file__).resolve().parents[2] / "build/gltf-validator"
+    path = (
+        Path(configured)
+        if configured
+        else Path(__file__).resolve().parents[2] / "build/gltf-validator"
+    )
     if not (path / "package.json").is_file():
         raise FileNotFoundError(
             f"no gltf-validator at {path}: run make setup (scripts/setup/gltf_validator.sh)"
@@ -45,7 +50,10 @@ def validate(file: str | os.PathLike[str]) -> dict:
         raise FileNotFoundError("node is not installed: run make setup")
     done = subprocess.run(
         [node, "-e", _SCRIPT, str(validator_path()), str(file)],
-        capture_output=True, text=True, timeout=120, check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
     )
     if done.returncode != 0:
         raise RuntimeError(f"gltf-validator failed on {file}: {done.stderr.strip()}")

@@ -33,6 +33,7 @@ import pymeshlab
 READ_SUFFIXES = frozenset(
     {".ply", ".obj", ".off", ".stl", ".wrl", ".x3d", ".x3dv", ".3ds", ".dae", ".ctm", ".3mf"}
     | {".gltf", ".glb", ".vmi", ".gts", ".tri", ".ptx"}
+    | {".vrm"}  # rigged only: the rig path (sdstylize.rig) reads it
 )
 # The ones it writes (".vmi", glTF and the others are read-only).
 WRITE_SUFFIXES = frozenset({".ply", ".obj", ".off", ".stl", ".wrl", ".x3d", ".3ds", ".ctm"})

@@ -76,6 +76,8 @@ class Report:
     pictures: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     """What could not be written as asked (the writers' limits), one sentence each."""
+    rig: dict[str, Any] = field(default_factory=dict)
+    """A rigged input's conversion (sdstylize.rig.RigReport): mapping, weights, joints."""
     key: str | None = None
     """What the outputs depend on (input, skeleton, settings): --resume compares it."""
     resumed: bool = False

@@ -24,17 +24,17 @@ import json
 import os
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 import pymeshlab
 
-from . import FILTER, load, meshio
+from . import FILTER, load, meshio, rigmap
 from . import gltf as gl
-from . import rigmap
-from .params import Parameters
+from .params import UP_AXES, Parameters
+from .report import Measured, Report
 from .skeleton import BONES
 
 Weights = Literal["auto", "skin", "heat"]
@@ -107,7 +107,12 @@ def _rig(document: gl.Document, mesh: gl.SkinnedMesh, mapping_file) -> _Rig:
     while changed:  # end joints outside the skin (HeadTop_End, ...) move too
         changed = False
         for i, node in enumerate(gltf.nodes):
-            if i not in moving and parent[i] in moving and node.mesh is None and node.camera is None:
+            if (
+                i not in moving
+                and parent[i] in moving
+                and node.mesh is None
+                and node.camera is None
+            ):
                 moving.add(i)
                 changed = True
     nodes = sorted(moving)
@@ -204,9 +209,7 @@ def convert(
     transforms = {b: np.asarray(values[f"bone_transform_{b}"]) for b in BONES[template]}
     target = {j: np.asarray(values[f"target_joint_{j}"]) for j in input_joints}
     ratio = float(values["head_proportion"]) / float(values["input_head_proportion"])
-    moved = {
-        n: (transforms[node_bone[n]] @ np.r_[rig.position[n], 1.0])[:3] for n in rig.nodes
-    }
+    moved = {n: (transforms[node_bone[n]] @ np.r_[rig.position[n], 1.0])[:3] for n in rig.nodes}
     _write_skeleton(document, mesh, rig, moved, ratio)
     _write_mesh(document, mesh, sd)
     timings["write"] = time.perf_counter() - clock
@@ -309,7 +312,9 @@ def _write_skeleton(document, mesh, rig: _Rig, moved: dict[int, np.ndarray], rat
             if n in roots:
                 scale = ratio
             else:
-                scale = np.linalg.norm(new) / np.linalg.norm(old) if np.linalg.norm(old) > 0 else 1.0
+                scale = (
+                    np.linalg.norm(new) / np.linalg.norm(old) if np.linalg.norm(old) > 0 else 1.0
+                )
             sampler = animation.samplers[channel.sampler]
             values = document.read(sampler.output)
             if sampler.interpolation == "CUBICSPLINE":
@@ -379,3 +384,59 @@ def skeleton_from_rig(
         )
     text = json.dumps(rig.skeleton.skeleton_json(), indent=2) + "\n"
     return meshio.write_bytes_atomic(Path(output), text.encode()), rig.skeleton
+
+
+def is_rigged(path: str | os.PathLike[str]) -> bool:
+    """A .gltf/.glb/.vrm file with a skinned mesh (the others are static meshes)."""
+    path = Path(path)
+    if path.suffix.lower() not in gl.SUFFIXES or not path.is_file():
+        return False
+    try:
+        document = gl.Document.load(path)
+    except gl.GltfError:
+        return path.suffix.lower() == ".vrm"  # the rig path says what is wrong with it
+    return any(n.mesh is not None and n.skin is not None for n in document.gltf.nodes)
+
+
+def standard_report(result: RigResult) -> Report:
+    """The conversion as the layer's report (the batch summary and the command's line)."""
+    values, rig_report = result.report.filter, result.report
+    automatic = rig_report.skeleton == "automatic"
+    return Report(
+        input=rig_report.input,
+        output=rig_report.output,
+        mode="direct",
+        skeleton={
+            "embedded": automatic,
+            "file": None if automatic else f"the rig ({rig_report.convention})",
+            "hints": None,
+            "template": result.skeleton["template"],
+            "embedding_cost": float(values["embedding_cost"]),
+            "up_axis": UP_AXES[int(values["up_axis"])],
+            "saved": None,
+        },
+        parameters=rig_report.parameters,
+        mesh={
+            "vertices": rig_report.vertices,
+            "faces": len(result.mesh.faces),
+            "output_vertices": rig_report.vertices,
+            "output_faces": len(result.mesh.faces),
+        },
+        achieved={
+            name: float(values[name])
+            for name in ("head_proportion", "body_to_feet_proportion", "body_width_proportion")
+        },
+        measured={
+            "ratios_measured_on": "output",
+            "input": asdict(Measured.from_filter(values, "input_measured_")),
+            "output": asdict(Measured.from_filter(values, "measured_")),
+        },
+        quality={
+            "inverted_faces": int(values["inverted_faces"]),
+            "relative_residual": float(values["relative_residual"]),
+            "reused_factorization": False,
+        },
+        filter=values,
+        timings=dict(rig_report.timings),
+        rig={k: v for k, v in rig_report.as_dict().items() if k not in ("filter", "parameters")},
+    )

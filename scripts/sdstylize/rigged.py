@@ -169,8 +169,9 @@ class _Blob:
     def view(self, raw: bytes, target: int | None = None) -> int:
         self.data.extend(b"\0" * (-len(self.data) % 4))
         self.views.append(
-            pygltflib.BufferView(buffer=0, byteOffset=len(self.data), byteLength=len(raw),
-                                 target=target)
+            pygltflib.BufferView(
+                buffer=0, byteOffset=len(self.data), byteLength=len(raw), target=target
+            )
         )
         self.data.extend(raw)
         return len(self.views) - 1
@@ -253,8 +254,13 @@ def export(
         index[bone] = len(nodes)
         parent = parents[bone]
         offset = positions[bone] - (positions[parent] if parent else 0)
-        nodes.append(pygltflib.Node(name=joint_name(bone, convention),
-                                    translation=[float(v) for v in offset], children=[]))
+        nodes.append(
+            pygltflib.Node(
+                name=joint_name(bone, convention),
+                translation=[float(v) for v in offset],
+                children=[],
+            )
+        )
     for bone in bones:
         parent = parents[bone]
         (nodes[index[parent]] if parent else nodes[0]).children.append(index[bone])
@@ -273,12 +279,19 @@ def export(
         for path_name in ("rotation", "translation"):
             for bone, values in spec[path_name].items():
                 if path_name == "translation":
-                    values = positions[bone] - (positions[parents[bone]] if parents[bone] else 0) + values
+                    values = (
+                        positions[bone]
+                        - (positions[parents[bone]] if parents[bone] else 0)
+                        + values
+                    )
                 output = blob.accessor(values, "VEC4" if path_name == "rotation" else "VEC3")
                 samplers.append(pygltflib.AnimationSampler(input=times, output=output))
-                channels.append(pygltflib.AnimationChannel(
-                    sampler=len(samplers) - 1,
-                    target=pygltflib.AnimationChannelTarget(node=index[bone], path=path_name)))
+                channels.append(
+                    pygltflib.AnimationChannel(
+                        sampler=len(samplers) - 1,
+                        target=pygltflib.AnimationChannelTarget(node=index[bone], path=path_name),
+                    )
+                )
         animations.append(pygltflib.Animation(name=name, channels=channels, samplers=samplers))
 
     gltf = pygltflib.GLTF2(
@@ -310,15 +323,27 @@ def export(
         gltf.extensionsUsed = ["VRMC_vrm" if convention == "vrm1" else "VRM"]
         humanoid = {b: index[b] for b in bones if not b.endswith(("Tip", "End", "headTop"))}
         if convention == "vrm1":
-            gltf.extensions = {"VRMC_vrm": {
-                "specVersion": "1.0",
-                "meta": {"name": "sdstylize hero", "authors": ["sdstylize"],
-                         "licenseUrl": "https://vrm.dev/licenses/1.0/"},
-                "humanoid": {"humanBones": {b: {"node": n} for b, n in humanoid.items()}}}}
+            gltf.extensions = {
+                "VRMC_vrm": {
+                    "specVersion": "1.0",
+                    "meta": {
+                        "name": "sdstylize hero",
+                        "authors": ["sdstylize"],
+                        "licenseUrl": "https://vrm.dev/licenses/1.0/",
+                    },
+                    "humanoid": {"humanBones": {b: {"node": n} for b, n in humanoid.items()}},
+                }
+            }
         else:
-            gltf.extensions = {"VRM": {
-                "specVersion": "0.0", "meta": {"title": "sdstylize hero"},
-                "humanoid": {"humanBones": [{"bone": b, "node": n} for b, n in humanoid.items()]}}}
+            gltf.extensions = {
+                "VRM": {
+                    "specVersion": "0.0",
+                    "meta": {"title": "sdstylize hero"},
+                    "humanoid": {
+                        "humanBones": [{"bone": b, "node": n} for b, n in humanoid.items()]
+                    },
+                }
+            }
     gltf.set_binary_blob(bytes(blob.data))
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".gltf":

@@ -407,7 +407,9 @@ def template_skeleton(
     middle = 0.5 * (joints["pelvis"] + joints["neck"])
     torso = joints["neck"] - joints["pelvis"]
     inside = [
-        n for n in rig.chain if 0.1 < (position[n] - joints["pelvis"]).dot(torso) / torso.dot(torso) < 0.9
+        n
+        for n in rig.chain
+        if 0.1 < (position[n] - joints["pelvis"]).dot(torso) / torso.dot(torso) < 0.9
     ]
     if inside:
         nearest = min(inside, key=lambda n: np.linalg.norm(position[n] - middle))
@@ -438,19 +440,26 @@ def template_skeleton(
         members = [n for n in influence_nodes if node_bone.get(n) == bone]
         return _owned(influences, influence_nodes, members)
 
-    ends = (
-        ("head_top", "headTop", "head", lambda s: joints["head"] - joints["neck"], "head"),
-    )
+    ends = (("head_top", "headTop", "head", lambda s: joints["head"] - joints["neck"], "head"),)
     for letter in "lr":
         arm, leg = side_joint(letter, "arm"), side_joint(letter, "leg")
         ends += (
-            (f"{letter}_hand", arm + "HandTip", f"{letter}_wrist",
-             lambda s, letter=letter: joints[f"{letter}_wrist"] - joints[f"{letter}_elbow"],
-             f"{letter}_hand"),
-            (f"{letter}_toe", leg + "ToesEnd", f"{letter}_ankle",
-             lambda s, letter=letter, leg=leg: _foot_direction(
-                 at, leg, joints[f"{letter}_ankle"], up, vertices, owned_by(f"{letter}_foot")),
-             f"{letter}_foot"),
+            (
+                f"{letter}_hand",
+                arm + "HandTip",
+                f"{letter}_wrist",
+                lambda s, letter=letter: joints[f"{letter}_wrist"] - joints[f"{letter}_elbow"],
+                f"{letter}_hand",
+            ),
+            (
+                f"{letter}_toe",
+                leg + "ToesEnd",
+                f"{letter}_ankle",
+                lambda s, letter=letter, leg=leg: _foot_direction(
+                    at, leg, joints[f"{letter}_ankle"], up, vertices, owned_by(f"{letter}_foot")
+                ),
+                f"{letter}_foot",
+            ),
         )
     for joint, bone, start, direction, template_bone in ends:
         if bone in b:
@@ -465,18 +474,19 @@ def template_skeleton(
                 f"({joint}) cannot be found on the mesh: add an end joint or a mapping file"
             )
         reach = float((vertices[owned] - joints[start]).dot(d).max())
-        put(joint, joints[start] + reach * d, f"mesh: the farthest of {len(owned)} vertices "
-            f"of {template_bone} along the bone")
+        put(
+            joint,
+            joints[start] + reach * d,
+            f"mesh: the farthest of {len(owned)} vertices of {template_bone} along the bone",
+        )
     missing_joints = [j for j in _template_joints() if j not in joints]
     assert not missing_joints, missing_joints
     return TemplateSkeleton(joints, sources, node_bone, swapped)
 
 
 def _foot_direction(at, leg, ankle, up, vertices, owned) -> np.ndarray:
-    if f"{leg}Toes" in at:
-        d = at[f"{leg}Toes"] - ankle
-    else:
-        d = vertices[owned].mean(axis=0) - ankle
+    toes = at[f"{leg}Toes"] if f"{leg}Toes" in at else vertices[owned].mean(axis=0)
+    d = toes - ankle
     d = d - d.dot(up) * up  # the toe tip is forward along the ground
     return d
 
