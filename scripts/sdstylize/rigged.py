@@ -23,7 +23,7 @@ from PIL import Image
 
 from . import procedural
 
-Convention = Literal["mixamo", "vrm0", "vrm1", "rigify", "makehuman", "unity"]
+Convention = Literal["mixamo", "vrm0", "vrm1", "rigify", "makehuman", "unity", "numbered"]
 
 # (humanoid bone, parent bone, template joint or a blend of two, end joint?)
 _JOINTS = [
@@ -71,10 +71,15 @@ _MAKEHUMAN = {
 }  # fmt: skip
 
 
-def joint_name(bone: str, convention: Convention) -> str:
-    """The joint's name in a convention (VRM files use the VRM names for their nodes)."""
+def joint_name(bone: str, convention: Convention, swap: tuple[str, ...] = ()) -> str:
+    """The joint's name in a convention (VRM files use the VRM names for their nodes);
+    the limbs in `swap` ("arm", "leg") get the other side's names (a mixed-up rig)."""
+    if convention == "numbered":
+        return f"joint_{[b for b, _, _, _ in _JOINTS].index(bone):02d}"
     side = next((s for s in ("left", "right") if bone.startswith(s)), None)
     part = bone[len(side) :] if side else bone
+    if side and any(part in _LIMB_PARTS[limb] for limb in swap):
+        side = "right" if side == "left" else "left"
     if convention == "mixamo":
         return "mixamorig:" + (side.capitalize() if side else "") + _MIXAMO[part]
     if convention == "rigify":
@@ -86,6 +91,12 @@ def joint_name(bone: str, convention: Convention) -> str:
     if convention == "unity":
         return (side.capitalize() if side else "") + part[0].upper() + part[1:]
     return bone  # VRM
+
+
+_LIMB_PARTS = {
+    "arm": ("Shoulder", "UpperArm", "LowerArm", "Hand", "HandTip"),
+    "leg": ("UpperLeg", "LowerLeg", "Foot", "Toes", "ToesEnd"),
+}
 
 
 def _place(joints: dict[str, np.ndarray], spec: tuple) -> np.ndarray:
@@ -151,7 +162,7 @@ def _animations(bones: list[str], height: float) -> dict[str, dict]:
     wave = {
         "times": wave_t,
         "rotation": {
-            "rightUpperArm": _quaternion((0, 0, 1), np.full_like(wave_t, -100.0)),
+            "rightUpperArm": _quaternion((0, 0, 1), np.full_like(wave_t, -60.0)),
             "rightLowerArm": _quaternion((0, 0, 1), -25 - 25 * np.sin(2 * np.pi * wave_t)),
             "head": _quaternion((0, 1, 0), 10 * np.sin(np.pi * wave_t)),
         },
@@ -196,6 +207,7 @@ def export(
     path: str | Path,
     convention: Convention = "mixamo",
     ends: bool = True,
+    swap: tuple[str, ...] = (),
 ) -> Path:
     """Write `character` (a biped) as a rigged, animated glTF (.glb, .gltf or .vrm)."""
     if character.template != "biped":
@@ -234,7 +246,6 @@ def export(
                vertices[:, 1] / character.height]  # fmt: skip
     top = np.argsort(-weights, axis=1)[:, :4]
     rows = np.arange(len(weights))[:, None]
-    top[weights[rows, top] == 0] = 0  # unused slots name joint 0
     attributes = pygltflib.Attributes(
         POSITION=blob.accessor(vertices, "VEC3", 34962, bounds=True),
         NORMAL=blob.accessor(normals, "VEC3", 34962),
@@ -256,7 +267,7 @@ def export(
         offset = positions[bone] - (positions[parent] if parent else 0)
         nodes.append(
             pygltflib.Node(
-                name=joint_name(bone, convention),
+                name=joint_name(bone, convention, swap),
                 translation=[float(v) for v in offset],
                 children=[],
             )

@@ -54,7 +54,7 @@ _NAMES_SIDED = {
     "UpperLeg": {"upleg", "upperleg", "upperleg01", "thigh"},
     "LowerLeg": {"leg", "lowerleg", "lowerleg01", "shin", "calf", "knee"},
     "Foot": {"foot", "ankle"},
-    "Toes": {"toebase", "toes", "toe"},
+    "Toes": {"toebase", "toes", "toe", "toe11"},
     "ToesEnd": {"toeend", "toesend", "toebaseend", "toetip"},
 }
 _NAMES_CENTRAL = {
@@ -101,13 +101,23 @@ def bone_of_name(name: str) -> str | None:
         for part, names in _NAMES_SIDED.items():
             if key in names:
                 return side + part
-        return None
-    for bone, names in _NAMES_CENTRAL.items():
-        if key in names:
-            return bone
-    if _CHAIN_NAME.match(key):
-        return "spine"
+    else:
+        for bone, names in _NAMES_CENTRAL.items():
+            if key in names:
+                return bone
+        if _CHAIN_NAME.match(key):
+            return "spine"
+    if key.endswith("end"):
+        # An exporter's leaf after a joint (DEF-hand_end.L, head_end): that joint's tip.
+        base = bone_of_name(name[: name.lower().rfind("end")].rstrip("_.- ") + _side_suffix(side))
+        for bone, tip in (("head", "headTop"), ("Hand", "HandTip"), ("Toes", "ToesEnd")):
+            if base is not None and base.endswith(bone):
+                return base[: -len(bone)] + tip
     return None
+
+
+def _side_suffix(side: str | None) -> str:
+    return {"left": ".L", "right": ".R", None: ""}[side]
 
 
 def _vrm_bone(name: str) -> str | None:
@@ -221,8 +231,9 @@ def map_rig(
     by_names = 0
     for i in candidates:
         key, side = keys[i]
-        if rigify and side is None and key in ("spine004", "spine005", "spine006"):
-            bone = {"spine004": "neck", "spine006": "head"}.get(key)  # spine.005: upper neck
+        if rigify and side is None and key.startswith(("spine004", "spine005", "spine006")):
+            # spine.005 is the upper neck; spine.006_end the crown
+            bone = {"spine004": "neck", "spine006": "head", "spine006end": "headTop"}.get(key)
         else:
             bone = bone_of_name(names[i])
         if bone is None or bone in given or (bone == "spine" and "spine" in given):

@@ -1,0 +1,382 @@
+"""Rigged characters in, animatable SD characters out (sdstylize.rig, issue 11).
+
+The assets are the procedural biped exported as skinned, animated glTF by sdstylize.rigged: its
+joints at the exact skeleton, named after each convention, with a walk and a wave. Every output
+must pass the Khronos glTF validator; the identity conversion must give the input back; the SD
+output posed by linear blend skinning must hold together as the input does; and the mapping
+must find the exact skeleton under every naming convention.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pymeshlab
+import pytest
+import rigcheck as rc
+import sdstylize
+from sdstylize import cli, procedural, rig, rigged, rigmap
+from sdstylize import gltf as gl
+from sdstylize.gltf_validate import errors
+
+CONVENTIONS = ["mixamo", "vrm1", "vrm0", "unity", "rigify", "makehuman"]
+
+
+@pytest.fixture(scope="module")
+def hero() -> procedural.Character:
+    return rigged.hero(3000)
+
+
+@pytest.fixture(scope="module")
+def assets(hero: procedural.Character, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("rigged")
+    for convention in CONVENTIONS:
+        suffix = ".vrm" if convention.startswith("vrm") else ".glb"
+        rigged.export(hero, folder / f"{convention}{suffix}", convention)
+    rigged.export(hero, folder / "mixamo_noends.glb", "mixamo", ends=False)
+    rigged.export(hero, folder / "mixamo.gltf", "mixamo")
+    rigged.export(hero, folder / "swapped.glb", "mixamo", swap=("arm", "leg"))
+    rigged.export(hero, folder / "swapped_arms.glb", "unity", swap=("arm",))
+    rigged.export(hero, folder / "numbered.glb", "numbered")
+    return folder
+
+
+def _path(assets: Path, name: str) -> Path:
+    return next(
+        assets / f"{name}{s}" for s in (".glb", ".vrm") if (assets / f"{name}{s}").is_file()
+    )
+
+
+@pytest.fixture(scope="module")
+def converted(assets: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    out = tmp_path_factory.mktemp("rigged-out")
+    done = {}
+    for name in ("mixamo", "vrm1"):
+        source = _path(assets, name)
+        done[name] = out / f"{name}_sd{source.suffix}"
+        rig.convert(source, done[name])
+    return done
+
+
+# Mapping ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("name", "bone"),
+    [
+        ("mixamorig:LeftUpLeg", "leftUpperLeg"),
+        ("mixamorig1:RightForeArm", "rightLowerArm"),
+        ("mixamorig:HeadTop_End", "headTop"),
+        ("mixamorig:Spine2", "spine"),
+        ("LeftUpperArm", "leftUpperArm"),
+        ("rightLowerLeg", "rightLowerLeg"),
+        ("J_Bip_L_UpperArm", "leftUpperArm"),
+        ("J_Bip_C_Hips", "hips"),
+        ("DEF-thigh.L", "leftUpperLeg"),
+        ("DEF-forearm.R", "rightLowerArm"),
+        ("upperarm01.L", "leftUpperArm"),
+        ("lowerleg01.R", "rightLowerLeg"),
+        ("Armature|thigh_r", "rightUpperLeg"),
+        ("Bip01 L Thigh", "leftUpperLeg"),
+        ("HandL", "leftHand"),
+        ("l_foot", "leftFoot"),
+        ("LEFT_TOE_END", "leftToesEnd"),
+        ("upper_arm.L.001", None),  # a twist segment: goes with its parent
+        ("mixamorig:LeftHandIndex1", None),
+        ("hair_01", None),
+    ],
+)
+def test_joint_names_of_every_convention(name: str, bone: str | None) -> None:
+    assert rigmap.bone_of_name(name) == bone
+
+
+@pytest.mark.parametrize("convention", CONVENTIONS)
+def test_every_convention_maps_to_the_exact_skeleton(
+    assets: Path, hero: procedural.Character, convention: str
+) -> None:
+    path, skeleton = rig.skeleton_from_rig(
+        _path(assets, convention), assets / f"{convention}.skeleton.json"
+    )
+    for joint, truth in hero.joints.items():
+        error = np.linalg.norm(skeleton.joints[joint] - truth) / hero.height
+        assert error < 1e-6, (joint, skeleton.sources[joint])
+    assert skeleton.swapped == []
+    document = json.loads(path.read_text())
+    assert document["format"] == "sdstylize-skeleton" and document["template"] == "biped"
+
+
+def test_vrm_mappings_come_from_the_extension(assets: Path) -> None:
+    for name, version in (("vrm1", "VRM 1.0"), ("vrm0", "VRM 0.x")):
+        document = gl.Document.load(_path(assets, name))
+        # Rename every node: the VRM mapping alone must still map the rig.
+        for i, node in enumerate(document.gltf.nodes):
+            node.name = f"n{i}"
+        mesh = gl.skinned_mesh(document)
+        mapped = rig._rig(document, mesh, None)
+        assert mapped.skeleton is not None, mapped.reason
+        assert mapped.mapping.convention == version
+
+
+def test_missing_end_joints_are_found_on_the_mesh(assets: Path, hero: procedural.Character) -> None:
+    _, skeleton = rig.skeleton_from_rig(
+        _path(assets, "mixamo_noends"), assets / "noends.skeleton.json"
+    )
+    for joint in ("head_top", "l_hand", "r_hand", "l_toe", "r_toe"):
+        assert skeleton.sources[joint].startswith("mesh:")
+        # The surface at the tip, within 4% of the height of the joint placed inside it.
+        error = np.linalg.norm(skeleton.joints[joint] - hero.joints[joint]) / hero.height
+        assert error < 0.04, joint
+
+
+def test_left_and_right_mixed_up_are_swapped(assets: Path, hero: procedural.Character) -> None:
+    for name, limbs in (("swapped", ["leg", "arm"]), ("swapped_arms", ["arm"])):
+        _, skeleton = rig.skeleton_from_rig(_path(assets, name), assets / f"{name}.json")
+        assert skeleton.swapped == limbs
+        for joint in ("l_hip", "l_shoulder", "r_wrist", "r_ankle"):
+            assert np.allclose(skeleton.joints[joint], hero.joints[joint], atol=1e-6)
+
+
+def test_a_mapping_file_maps_any_names(assets: Path, hero: procedural.Character) -> None:
+    bones = {b: rigged.joint_name(b, "numbered") for b, _, _, end in rigged._JOINTS if not end}
+    mapping = assets / "numbered.map.json"
+    mapping.write_text(json.dumps({"format": "sdstylize-rig-map", "version": 1, "bones": bones}))
+    _, skeleton = rig.skeleton_from_rig(_path(assets, "numbered"), assets / "n.json", mapping)
+    for joint in ("pelvis", "l_knee", "r_elbow", "neck", "head"):
+        assert np.allclose(skeleton.joints[joint], hero.joints[joint], atol=1e-6)
+    mapping.write_text(
+        json.dumps({"format": "sdstylize-rig-map", "version": 1, "bones": {"hips": "nope"}})
+    )
+    with pytest.raises(rig.RigError, match="names joints the rig does not have: nope"):
+        rig.skeleton_from_rig(_path(assets, "numbered"), assets / "n.json", mapping)
+
+
+def test_an_unmapped_rig_falls_back_to_the_automatic_skeleton(assets: Path, tmp_path) -> None:
+    out = tmp_path / "numbered_sd.glb"
+    result = rig.convert(_path(assets, "numbered"), out)
+    report = result.report
+    assert report.skeleton == "automatic" and report.weights == "heat"
+    assert "the rig has no joint for head" in report.fallback
+    assert set(report.rig_joints.values()) <= set(rigmap.BIPED_BONES)
+    assert errors(out) == []
+    with pytest.raises(rig.RigError, match="--weights skin needs a rig that maps"):
+        rig.convert(_path(assets, "numbered"), weights="skin")
+
+
+def test_the_report_says_which_rig_joint_became_which(assets: Path) -> None:
+    report = rig.convert(_path(assets, "mixamo")).report
+    assert report.convention == "Mixamo names" and report.weights == "skin"
+    assert report.template_joints["l_knee"] == "mixamorig:LeftLeg"
+    assert report.template_joints["pelvis"].startswith("between mixamorig:LeftUpLeg")
+    assert report.rig_joints["mixamorig:LeftToeBase"] == "l_foot"
+    assert report.rig_joints["mixamorig:Spine"] == "spine_lower"
+    assert report.rig_joints["mixamorig:Spine2"] == "spine_upper"
+
+
+# The written file ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["mixamo", "vrm1"])
+def test_outputs_pass_the_validator_and_keep_everything_else(
+    assets: Path, converted: dict[str, Path], name: str
+) -> None:
+    out = converted[name]
+    assert errors(out) == []
+    before, after = gl.Document.load(_path(assets, name)), gl.Document.load(out)
+    a, b = before.gltf, after.gltf
+    assert len(a.nodes) == len(b.nodes) and [n.name for n in a.nodes] == [n.name for n in b.nodes]
+    assert [n.children for n in a.nodes] == [n.children for n in b.nodes]
+    assert [n.rotation for n in a.nodes] == [n.rotation for n in b.nodes]
+    assert a.extensions == b.extensions and a.materials == b.materials
+    ma, mb = gl.skinned_mesh(before), gl.skinned_mesh(after)
+    np.testing.assert_array_equal(ma.faces, mb.faces)
+    np.testing.assert_array_equal(ma.influences, mb.influences)  # skin weights kept
+    primitive_a, primitive_b = a.meshes[0].primitives[0], b.meshes[0].primitives[0]
+    for attribute in ("TEXCOORD_0",):
+        np.testing.assert_array_equal(
+            before.read(getattr(primitive_a.attributes, attribute)),
+            after.read(getattr(primitive_b.attributes, attribute)),
+        )
+    np.testing.assert_array_equal(  # the morph target
+        before.read(primitive_a.targets[0]["POSITION"]),
+        after.read(primitive_b.targets[0]["POSITION"]),
+    )
+    image = a.images[0]
+    view_a, view_b = a.bufferViews[image.bufferView], b.bufferViews[b.images[0].bufferView]
+    assert (
+        before.buffers[view_a.buffer][view_a.byteOffset : view_a.byteOffset + view_a.byteLength]
+        == after.buffers[view_b.buffer][view_b.byteOffset : view_b.byteOffset + view_b.byteLength]
+    )
+    # Normals: unit, and those of the SD surface.
+    normals = after.read(primitive_b.attributes.NORMAL)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-6)
+    faces = rc.face_normals(mb.vertices, mb.faces)
+    assert (np.einsum("fa,fa->f", faces, normals[mb.faces].mean(axis=1)) > 0.5).mean() > 0.99
+
+
+def test_gltf_with_a_bin_file(assets: Path, tmp_path: Path) -> None:
+    out = tmp_path / "hero_sd.gltf"
+    rig.convert(_path(assets, "mixamo").with_suffix(".gltf"), out)
+    assert (tmp_path / "hero_sd.bin").is_file()
+    assert errors(out) == []
+
+
+def test_joints_sit_at_the_target_skeleton(assets: Path) -> None:
+    result = rig.convert(_path(assets, "mixamo"), None)
+    names = [n.name for n in result.document.gltf.nodes]
+    mesh = gl.skinned_mesh(result.document)
+    bind = {names[n]: mesh.bind[c, :3, 3] for c, n in enumerate(mesh.joints)}
+    for joint, rig_joint in (("l_knee", "LeftLeg"), ("r_wrist", "RightHand"), ("head", "Head")):
+        np.testing.assert_allclose(bind[f"mixamorig:{rig_joint}"], result.target[joint], atol=1e-6)
+    rest, _ = gl.pose(result.document, mesh, None, 0.0)  # the rest pose is the bind pose
+    np.testing.assert_allclose(rest, mesh.vertices, atol=1e-6)
+
+
+def _narrow(character: procedural.Character) -> procedural.Character:
+    """A big-headed, narrow biped whose own proportions are inside the filter's ranges."""
+    scale = np.array([0.7, 1.0, 0.7])
+    return dataclasses.replace(
+        character,
+        vertices=character.vertices * scale,
+        joints={k: v * scale for k, v in character.joints.items()},
+    )
+
+
+def test_identity_round_trip(tmp_path: Path) -> None:
+    character = _narrow(
+        procedural.humanoid("A", head_scale=2.0, leg_length=0.85, target_vertices=4000)
+    )
+    source = rigged.export(character, tmp_path / "narrow.glb", "mixamo")
+    own = rig.convert(source).report.filter
+    out = tmp_path / "identity.glb"
+    rig.convert(
+        source,
+        out,
+        head_proportion=own["input_head_proportion"],
+        body_to_feet_proportion=own["input_body_to_feet_proportion"],
+        body_width_proportion=own["input_body_width_proportion"],
+        w_smooth=0.0,
+        w_head_sphere=0.0,
+        w_limb_capsule=0.0,
+    )
+    assert errors(out) == []
+    before, after = gl.Document.load(source), gl.Document.load(out)
+    ma, mb = gl.skinned_mesh(before), gl.skinned_mesh(after)
+    height = character.height
+    assert np.abs(ma.vertices - mb.vertices).max() <= 1e-6 * height
+    assert np.abs(ma.bind - mb.bind).max() <= 1e-6 * height
+    for node_a, node_b in zip(before.gltf.nodes, after.gltf.nodes, strict=True):
+        if node_a.translation is not None:
+            assert (
+                np.abs(np.subtract(node_a.translation, node_b.translation)).max() <= 1e-6 * height
+            )
+    for anim_a, anim_b in zip(before.gltf.animations, after.gltf.animations, strict=True):
+        for channel in anim_a.channels:
+            a = before.read(anim_a.samplers[channel.sampler].output)
+            b = after.read(anim_b.samplers[channel.sampler].output)
+            if channel.target.path == "rotation":
+                np.testing.assert_array_equal(a, b)
+            else:
+                assert np.abs(a - b).max() <= 1e-6 * height
+
+
+# Posing -------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["mixamo", "vrm1"])
+def test_posing_by_linear_blend_skinning(
+    assets: Path, converted: dict[str, Path], name: str
+) -> None:
+    """At 20 frames of each animation: no vertex gets farther from its bones, relative to the
+    height, than the input's worst; folds as the SD rest pose (the walk) or confined to the
+    raised arm's armpit (the wave: see the README); the walk's feet lowest at the same frames."""
+    source = gl.Document.load(_path(assets, name))
+    output = gl.Document.load(converted[name])
+    ms, mo = gl.skinned_mesh(source), gl.skinned_mesh(output)
+    rest_folds = rc.folded_faces(output, mo, mo.vertices, ms.vertices, None, 0.0)
+    for animation, spec in enumerate(source.gltf.animations):
+        stretch, folds, lowest = {}, {}, {}
+        for label, document, mesh in (("in", source, ms), ("sd", output, mo)):
+            height = np.ptp(mesh.vertices[:, 1])
+            _, joints = gl.pose(document, mesh, None, 0.0)
+            rest = rc.bone_distance(mesh.vertices, mesh, *rc.bone_segments(document, mesh, joints))
+            worst, most = 0.0, 0
+            feet = {side: rc.foot_vertices(document, mesh, side) for side in ("Left", "Right")}
+            heights = {side: [] for side in feet}
+            for t in rc.frames(document, animation):
+                posed, joints = gl.pose(document, mesh, animation, t)
+                d = rc.bone_distance(posed, mesh, *rc.bone_segments(document, mesh, joints))
+                worst = max(worst, float(((d - rest) / height).max()))
+                most = max(most, rc.folded_faces(document, mesh, posed, ms.vertices, animation, t))
+                for side, owned in feet.items():
+                    heights[side].append(posed[owned, 1].min() / height)
+            stretch[label], folds[label] = worst, most
+            lowest[label] = {side: np.asarray(h) for side, h in heights.items()}
+        assert stretch["sd"] <= stretch["in"], spec.name
+        if spec.name == "walk":
+            assert folds["sd"] <= rest_folds, spec.name
+            # Each foot's lowest frame is one where the other's foot is lowest too (within
+            # 0.5% of the height: a planted foot stays low over several frames).
+            for side in ("Left", "Right"):
+                a, b = lowest["in"][side], lowest["sd"][side]
+                assert a[np.argmin(b)] <= a.min() + 0.005, side
+                assert b[np.argmin(a)] <= b.min() + 0.005, side
+        else:
+            assert folds["sd"] <= folds["in"] + 0.002 * len(mo.faces), spec.name
+
+
+def test_walk_strides_at_the_height_ratio(assets: Path, converted: dict[str, Path]) -> None:
+    source, output = (
+        gl.Document.load(_path(assets, "mixamo")),
+        gl.Document.load(converted["mixamo"]),
+    )
+    hips = next(i for i, n in enumerate(source.gltf.nodes) if n.name == "mixamorig:Hips")
+    walk = source.gltf.animations[0]
+    channel = next(c for c in walk.channels if c.target.node == hips)
+    a = source.read(walk.samplers[channel.sampler].output)
+    b = output.read(output.gltf.animations[0].samplers[channel.sampler].output)
+    ratio = rig.convert(_path(assets, "mixamo")).report.height_ratio
+    np.testing.assert_allclose(b[-1, 2] - b[0, 2], ratio * (a[-1, 2] - a[0, 2]), rtol=1e-5)
+
+
+# Weights, the command and MeshLab -----------------------------------------------------------
+
+
+def test_skin_weights_replace_the_heat_weights(assets: Path) -> None:
+    skin = rig.convert(_path(assets, "mixamo"))
+    heat = rig.convert(_path(assets, "mixamo"), weights="heat")
+    assert skin.report.weights == "skin" and heat.report.weights == "heat"
+    assert skin.report.filter["time_weights"] < heat.report.filter["time_weights"]
+    assert np.abs(skin.vertices - heat.vertices).max() > 1e-4
+
+
+def test_command_line(assets: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "hero.vrm"
+    assert cli.main([str(_path(assets, "vrm1")), "-o", str(out), "--head-proportion", "2"]) == 0
+    line = capsys.readouterr().out
+    assert "rigged: " in line and "skin weights" in line
+    report = json.loads((tmp_path / "hero.report.json").read_text())
+    assert report["rig"]["convention"].startswith("VRM 1.0")
+    assert errors(out) == []
+    skeleton = tmp_path / "hero.skeleton.json"
+    assert cli.main(["skeleton-from-rig", str(_path(assets, "mixamo")), "-o", str(skeleton)]) == 0
+    # The file is one the filter takes (as in MeshLab's dialog).
+    sdstylize.load()
+    meshes = pymeshlab.MeshSet()
+    mesh = gl.skinned_mesh(gl.Document.load(_path(assets, "mixamo")))
+    meshes.add_mesh(pymeshlab.Mesh(mesh.vertices, mesh.faces))
+    values = meshes.apply_filter(sdstylize.FILTER, skeleton_file=str(skeleton))
+    assert not values["skeleton_embedded"]
+
+
+def test_batch_converts_rigged_files(assets: Path, tmp_path: Path) -> None:
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for name in ("mixamo", "vrm1"):
+        source = _path(assets, name)
+        (folder / source.name).write_bytes(source.read_bytes())
+    out = tmp_path / "out"
+    assert cli.main(["batch", str(folder), "-o", str(out), "--no-pictures"]) == 0
+    assert errors(out / "mixamo.glb") == [] and errors(out / "vrm1.vrm") == []
