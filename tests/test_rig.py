@@ -232,6 +232,8 @@ def test_joints_sit_at_the_target_skeleton(assets: Path) -> None:
         np.testing.assert_allclose(bind[f"mixamorig:{rig_joint}"], result.target[joint], atol=1e-6)
     rest, _ = gl.pose(result.document, mesh, None, 0.0)  # the rest pose is the bind pose
     np.testing.assert_allclose(rest, mesh.vertices, atol=1e-6)
+    # On the input's floor, not where the root's shorter legs would leave it.
+    assert mesh.vertices[:, 1].min() == pytest.approx(result.mesh.vertices[:, 1].min(), abs=1e-6)
 
 
 def _narrow(character: procedural.Character) -> procedural.Character:

@@ -59,6 +59,7 @@ class RigReport:
     template_joints: dict[str, str] = field(default_factory=dict)
     rig_joints: dict[str, str] = field(default_factory=dict)
     height_ratio: float = 1.0
+    lift: list[float] = field(default_factory=list)  # the move onto the input's floor
     vertices: int = 0
     joints: int = 0
     animations: list[str] = field(default_factory=list)
@@ -209,7 +210,19 @@ def convert(
     transforms = {b: np.asarray(values[f"bone_transform_{b}"]) for b in BONES[template]}
     target = {j: np.asarray(values[f"target_joint_{j}"]) for j in input_joints}
     ratio = float(values["head_proportion"]) / float(values["input_head_proportion"])
-    moved = {n: (transforms[node_bone[n]] @ np.r_[rig.position[n], 1.0])[:3] for n in rig.nodes}
+    # The filter keeps the root in place, so the shorter legs would leave the SD character (and
+    # its walk) in the air: everything goes down along the body's up axis to the input's floor.
+    if template == "biped":
+        up = input_joints["neck"] - input_joints["pelvis"]
+    else:
+        up = input_joints["chest"] - 0.5 * (input_joints["l_wrist"] + input_joints["r_wrist"])
+    up /= np.linalg.norm(up)
+    lift = float((mesh.vertices @ up).min() - (sd @ up).min()) * up
+    sd += lift
+    target = {j: p + lift for j, p in target.items()}
+    moved = {
+        n: (transforms[node_bone[n]] @ np.r_[rig.position[n], 1.0])[:3] + lift for n in rig.nodes
+    }
     _write_skeleton(document, mesh, rig, moved, ratio)
     _write_mesh(document, mesh, sd)
     timings["write"] = time.perf_counter() - clock
@@ -231,6 +244,7 @@ def convert(
         parameters=parameters.as_dict(),
         filter={k: v for k, v in values.items() if isinstance(v, (bool, int, float))},
     )
+    report.lift = [float(v) for v in lift]
     result = RigResult(document, mesh, sd, report, used, target)
     if output is not None:
         clock = time.perf_counter()
@@ -440,3 +454,42 @@ def standard_report(result: RigResult) -> Report:
         timings=dict(rig_report.timings),
         rig={k: v for k, v in rig_report.as_dict().items() if k not in ("filter", "parameters")},
     )
+
+
+def animation_sheet(
+    source: str | os.PathLike[str],
+    converted: str | os.PathLike[str],
+    path: str | os.PathLike[str],
+    *,
+    animation: str | int = 0,
+    frames: int = 6,
+    size: tuple[int, int] = (220, 300),
+) -> Path:
+    """A contact sheet of `frames` frames of an animation: the input above, the SD below, both
+    posed by linear blend skinning, seen three-quarter, each row at its own scale. The
+    characters are kept in place (their root motion taken off): a walk stays in its cell."""
+    from . import render
+
+    rows = []
+    for file in (source, converted):
+        document = gl.Document.load(file)
+        mesh = gl.skinned_mesh(document)
+        names = [a.name for a in document.gltf.animations]
+        index = names.index(animation) if isinstance(animation, str) else animation
+        start, end = gl.animation_times(document, index)
+        times = np.linspace(start, end, frames + 1)[:-1]  # a loop's last frame is its first
+        rest_centre = mesh.vertices.mean(axis=0)
+        posed = []
+        for t in times:
+            vertices, _ = gl.pose(document, mesh, index, t)
+            drift = vertices.mean(axis=0) - rest_centre
+            drift[1] = 0.0  # keep the bounce, take off the travel
+            posed.append(vertices - drift)
+        rows.append((mesh.faces, posed, times))
+    pictures, labels = [], []
+    for name, (faces, posed, times) in zip(("input", "SD"), rows, strict=True):
+        frame = np.vstack(posed)  # each row at its own scale: the SD is a third as tall
+        for vertices, t in zip(posed, times, strict=True):
+            pictures.append(render.render(vertices, faces, "three_quarter", size=size, frame=frame))
+            labels.append(f"{name}, t = {t:.2f} s")
+    return render.contact_sheet(pictures, labels, path, columns=frames)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import json
 from pathlib import Path
 from typing import Literal
 
@@ -208,13 +209,15 @@ def export(
     convention: Convention = "mixamo",
     ends: bool = True,
     swap: tuple[str, ...] = (),
+    seams: bool = False,
 ) -> Path:
-    """Write `character` (a biped) as a rigged, animated glTF (.glb, .gltf or .vrm)."""
+    """Write `character` (a biped) as a rigged, animated glTF (.glb, .gltf or .vrm).
+
+    `seams` splits the vertices along the mid-plane as a UV seam does (two copies of each
+    position there, one per side's faces)."""
     if character.template != "biped":
         raise ValueError("only bipeds are rigged")
-    path = Path(path)
     vertices = np.asarray(character.vertices, float)
-    faces = np.asarray(character.faces, np.int64)
     positions, parents, bones = {}, {}, []
     for bone, parent, spec, is_end in _JOINTS:
         if is_end and not ends:
@@ -239,11 +242,83 @@ def export(
         kids = [c for c, p, _, _ in _JOINTS if p == b]
         to[b] = [along.get(b, kids[0])]
     weights = _skin_weights(vertices, segment_ends, skinned, to, character.height)
+    index = {b: i for i, b in enumerate(bones)}
+    animations = {
+        name: {
+            "times": spec["times"],
+            "rotation": {index[b]: q for b, q in spec["rotation"].items()},
+            "translation": {index[b]: t for b, t in spec["translation"].items()},
+        }
+        for name, spec in _animations(bones, character.height).items()
+    }
+    extensions = None
+    if convention in ("vrm0", "vrm1"):
+        humanoid = {b: index[b] + 1 for b in bones if not b.endswith(("Tip", "End", "headTop"))}
+        if convention == "vrm1":
+            extensions = {
+                "VRMC_vrm": {
+                    "specVersion": "1.0",
+                    "meta": {
+                        "name": "sdstylize hero",
+                        "authors": ["sdstylize"],
+                        "licenseUrl": "https://vrm.dev/licenses/1.0/",
+                    },
+                    "humanoid": {"humanBones": {b: {"node": n} for b, n in humanoid.items()}},
+                }
+            }
+        else:
+            extensions = {
+                "VRM": {
+                    "specVersion": "0.0",
+                    "meta": {"title": "sdstylize hero"},
+                    "humanoid": {
+                        "humanBones": [{"bone": b, "node": n} for b, n in humanoid.items()]
+                    },
+                }
+            }
+    return write_rigged(
+        path,
+        vertices,
+        np.asarray(character.faces, np.int64),
+        [joint_name(b, convention, swap) for b in bones],
+        [index[parents[b]] if parents[b] else -1 for b in bones],
+        np.array([positions[b] for b in bones]),
+        [index[b] for b in skinned],
+        weights,
+        animations,
+        extensions,
+        seams,
+    )  # fmt: skip
 
-    blob = _Blob()
+
+def write_rigged(
+    path: str | Path,
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    names: list[str],
+    parents: list[int],
+    positions: np.ndarray,
+    skin: list[int],
+    weights: np.ndarray,
+    animations: dict[str, dict],
+    extensions: dict | None = None,
+    seams: bool = False,
+) -> Path:
+    """A skinned glTF: joints `names` (rest rotation identity, at `positions`, under an
+    "Armature" node; node i + 1 is joint i), the mesh skinned to joints `skin` by `weights`
+    (columns: skin), with normals, texture coordinates, a texture and a morph target;
+    `animations` name -> {"times", "rotation": {joint: quats}, "translation": {joint: offsets
+    from the rest translation}}."""
+    path = Path(path)
+    height = float(np.ptp(vertices[:, 1]))
     normals = _normals(vertices, faces)
     uv = np.c_[0.5 + np.arctan2(vertices[:, 0], vertices[:, 2]) / (2 * np.pi),
-               vertices[:, 1] / character.height]  # fmt: skip
+               (vertices[:, 1] - vertices[:, 1].min()) / height]  # fmt: skip
+    if seams:
+        vertices, faces, normals, uv, weights = _split_midline(
+            vertices, faces, normals, uv, weights
+        )
+    blob = _Blob()
     top = np.argsort(-weights, axis=1)[:, :4]
     rows = np.arange(len(weights))[:, None]
     attributes = pygltflib.Attributes(
@@ -253,57 +328,39 @@ def export(
         JOINTS_0=blob.accessor(top, "VEC4", 34962, component=5121),
         WEIGHTS_0=blob.accessor(weights[rows, top], "VEC4", 34962),
     )
-    puff = blob.accessor(0.01 * character.height * normals, "VEC3", 34962, bounds=True)
+    puff = blob.accessor(0.01 * height * normals, "VEC3", 34962, bounds=True)
     indices = blob.accessor(faces.ravel(), "SCALAR", 34963, component=5125)
     image = io.BytesIO()
     Image.fromarray(_checker()).save(image, format="PNG")
     image_view = blob.view(image.getvalue())
 
     nodes: list[pygltflib.Node] = [pygltflib.Node(name="Armature", children=[])]
-    index = {}
-    for bone in bones:
-        index[bone] = len(nodes)
-        parent = parents[bone]
-        offset = positions[bone] - (positions[parent] if parent else 0)
-        nodes.append(
-            pygltflib.Node(
-                name=joint_name(bone, convention, swap),
-                translation=[float(v) for v in offset],
-                children=[],
-            )
-        )
-    for bone in bones:
-        parent = parents[bone]
-        (nodes[index[parent]] if parent else nodes[0]).children.append(index[bone])
-    joint_bones = skinned
-    inverse_bind = np.stack([np.eye(4) for _ in joint_bones])
-    for k, bone in enumerate(joint_bones):
-        inverse_bind[k, :3, 3] = -positions[bone]
+    for j, name in enumerate(names):
+        offset = positions[j] - (positions[parents[j]] if parents[j] >= 0 else 0)
+        nodes.append(pygltflib.Node(name=name, translation=[float(v) for v in offset], children=[]))
+    for j, parent in enumerate(parents):
+        nodes[parent + 1 if parent >= 0 else 0].children.append(j + 1)
+    inverse_bind = np.tile(np.eye(4), (len(skin), 1, 1))
+    inverse_bind[:, :3, 3] = -positions[skin]
     ibm = blob.accessor(inverse_bind.transpose(0, 2, 1).reshape(-1, 16), "MAT4")
     mesh_node = len(nodes)
     nodes.append(pygltflib.Node(name="Body", mesh=0, skin=0))
 
-    animations = []
-    for name, spec in _animations(bones, character.height).items():
+    gltf_animations = []
+    for name, spec in animations.items():
         times = blob.accessor(spec["times"], "SCALAR", bounds=True)
         channels, samplers = [], []
         for path_name in ("rotation", "translation"):
-            for bone, values in spec[path_name].items():
+            for joint, values in spec[path_name].items():
                 if path_name == "translation":
-                    values = (
-                        positions[bone]
-                        - (positions[parents[bone]] if parents[bone] else 0)
-                        + values
-                    )
+                    values = nodes[joint + 1].translation + np.asarray(values)
                 output = blob.accessor(values, "VEC4" if path_name == "rotation" else "VEC3")
                 samplers.append(pygltflib.AnimationSampler(input=times, output=output))
+                target = pygltflib.AnimationChannelTarget(node=joint + 1, path=path_name)
                 channels.append(
-                    pygltflib.AnimationChannel(
-                        sampler=len(samplers) - 1,
-                        target=pygltflib.AnimationChannelTarget(node=index[bone], path=path_name),
-                    )
+                    pygltflib.AnimationChannel(sampler=len(samplers) - 1, target=target)
                 )
-        animations.append(pygltflib.Animation(name=name, channels=channels, samplers=samplers))
+        gltf_animations.append(pygltflib.Animation(name=name, channels=channels, samplers=samplers))
 
     gltf = pygltflib.GLTF2(
         asset=pygltflib.Asset(version="2.0", generator="sdstylize.rigged"),
@@ -316,9 +373,8 @@ def export(
                                             targets=[{"POSITION": puff}])],
             weights=[0.0],
             extras={"targetNames": ["puff"]})],
-        skins=[pygltflib.Skin(joints=[index[b] for b in joint_bones],
-                              inverseBindMatrices=ibm, skeleton=index["hips"])],
-        animations=animations,
+        skins=[pygltflib.Skin(joints=[j + 1 for j in skin], inverseBindMatrices=ibm)],
+        animations=gltf_animations,
         materials=[pygltflib.Material(
             name="Skin",
             pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
@@ -330,31 +386,9 @@ def export(
         bufferViews=blob.views,
         buffers=[pygltflib.Buffer(byteLength=len(blob.data))],
     )  # fmt: skip
-    if convention in ("vrm0", "vrm1"):
-        gltf.extensionsUsed = ["VRMC_vrm" if convention == "vrm1" else "VRM"]
-        humanoid = {b: index[b] for b in bones if not b.endswith(("Tip", "End", "headTop"))}
-        if convention == "vrm1":
-            gltf.extensions = {
-                "VRMC_vrm": {
-                    "specVersion": "1.0",
-                    "meta": {
-                        "name": "sdstylize hero",
-                        "authors": ["sdstylize"],
-                        "licenseUrl": "https://vrm.dev/licenses/1.0/",
-                    },
-                    "humanoid": {"humanBones": {b: {"node": n} for b, n in humanoid.items()}},
-                }
-            }
-        else:
-            gltf.extensions = {
-                "VRM": {
-                    "specVersion": "0.0",
-                    "meta": {"title": "sdstylize hero"},
-                    "humanoid": {
-                        "humanBones": [{"bone": b, "node": n} for b, n in humanoid.items()]
-                    },
-                }
-            }
+    if extensions:
+        gltf.extensionsUsed = sorted(extensions)
+        gltf.extensions = extensions
     gltf.set_binary_blob(bytes(blob.data))
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".gltf":
@@ -363,6 +397,29 @@ def export(
     else:
         gltf.save_binary(str(path))
     return path
+
+
+def _split_midline(vertices, faces, normals, uv, weights):
+    """The vertices shared by faces on both sides of x = 0 get a copy for the x < 0 faces (a
+    UV seam: same position, normal and weights; another texture coordinate)."""
+    left = vertices[faces].mean(axis=1)[:, 0] < 0
+    on_left = np.zeros(len(vertices), bool)
+    on_left[faces[left].ravel()] = True
+    on_right = np.zeros(len(vertices), bool)
+    on_right[faces[~left].ravel()] = True
+    shared = np.flatnonzero(on_left & on_right)
+    copy = np.arange(len(vertices))
+    copy[shared] = len(vertices) + np.arange(len(shared))
+    faces = faces.copy()
+    faces[left] = copy[faces[left]]
+    seam_uv = uv[shared] + (0.5, 0.0)
+    return (
+        np.r_[vertices, vertices[shared]],
+        faces,
+        np.r_[normals, normals[shared]],
+        np.r_[uv, seam_uv],
+        np.r_[weights, weights[shared]],
+    )
 
 
 def _normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -380,6 +437,82 @@ def _checker() -> np.ndarray:
     return np.stack([200 + 40 * light, 160 + 40 * light, 140 + 40 * light], -1).astype(np.uint8)
 
 
+# The walk and the wave on MakeHuman's joints.
+_MAKEHUMAN_ANIMATED = {
+    "hips": "root", "head": "head",
+    "leftUpperLeg": "upperleg01.L", "rightUpperLeg": "upperleg01.R",
+    "leftLowerLeg": "lowerleg01.L", "rightLowerLeg": "lowerleg01.R",
+    "leftUpperArm": "upperarm01.L", "rightUpperArm": "upperarm01.R",
+    "leftLowerArm": "lowerarm01.L", "rightLowerArm": "lowerarm01.R",
+}  # fmt: skip
+
+
+def makehuman(obj: str | Path, rig: str | Path, path: str | Path) -> Path:
+    """The MakeHuman body of PyPI's anny (notoes.obj) with its 163-joint default rig
+    (rig.default.json), as a skinned glTF with the walk and the wave.
+
+    The rig's joints are its bones' heads ("default_position", MakeHuman's Z-up frame: a point
+    (x, y, z) is (x, z, -y) in the Y-up mesh). anny ships no skin weights with the rig, so the
+    weights are this module's (the nearest bones, blended); the face's and the eyes' bones are
+    joints without weights.
+    """
+    vertices, faces = _read_obj(Path(obj))
+    bones = json.loads(Path(rig).read_text())
+    order: list[str] = []
+
+    def visit(name: str) -> None:
+        if name not in order:
+            parent = bones[name].get("parent")
+            if parent:
+                visit(parent)
+            order.append(name)
+
+    for name in bones:
+        visit(name)
+
+    def point(name: str, end: str) -> np.ndarray:
+        x, y, z = bones[name][end]["default_position"]
+        return np.array([x, z, -y])
+
+    index = {name: i for i, name in enumerate(order)}
+    parents = [index[bones[n]["parent"]] if bones[n].get("parent") else -1 for n in order]
+    positions = np.array([point(n, "head") for n in order])
+
+    def under_head(name: str) -> bool:
+        parent = bones[name].get("parent")
+        return bool(parent) and (parent == "head" or under_head(parent))
+
+    skinned = [n for n in order if not under_head(n)]
+    ends = {n: point(n, "head") for n in order} | {f"{n}/tail": point(n, "tail") for n in order}
+    height = float(np.ptp(vertices[:, 1]))
+    weights = _skin_weights(vertices, ends, skinned, {n: [f"{n}/tail"] for n in skinned}, height)
+    animations = {
+        name: {
+            "times": spec["times"],
+            "rotation": {index[_MAKEHUMAN_ANIMATED[b]]: q for b, q in spec["rotation"].items()},
+            "translation": {
+                index[_MAKEHUMAN_ANIMATED[b]]: t for b, t in spec["translation"].items()
+            },
+        }
+        for name, spec in _animations([], height).items()
+    }
+    return write_rigged(
+        path, vertices, faces, order, parents, positions, [index[n] for n in skinned], weights,
+        animations,
+    )  # fmt: skip
+
+
+def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    vertices, faces = [], []
+    for line in path.read_text().splitlines():
+        if line.startswith("v "):
+            vertices.append([float(x) for x in line.split()[1:4]])
+        elif line.startswith("f "):
+            corners = [int(c.split("/")[0]) - 1 for c in line.split()[1:]]
+            faces += [[corners[0], corners[i], corners[i + 1]] for i in range(1, len(corners) - 1)]
+    return np.array(vertices), np.array(faces, dtype=np.int64)
+
+
 def hero(target_vertices: int = 3000) -> procedural.Character:
     return procedural.humanoid("A", target_vertices=target_vertices)
 
@@ -392,6 +525,9 @@ def main(argv: list[str] | None = None) -> None:
     character = hero(args.vertices)
     export(character, args.outdir / "hero_mixamo.glb", "mixamo")
     export(character, args.outdir / "hero_vrm.vrm", "vrm1")
+    anny = Path(__file__).resolve().parents[2] / "build" / "samples" / "anny"
+    if (anny / "notoes.obj").is_file():
+        makehuman(anny / "notoes.obj", anny / "rig.default.json", args.outdir / "anny.glb")
 
 
 if __name__ == "__main__":
