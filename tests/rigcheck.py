@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from sdstylize import gltf as gl
+from sdstylize import rigmap
 
 
 def frames(document: gl.Document, animation: int, count: int = 20) -> np.ndarray:
@@ -56,7 +57,14 @@ def folded_faces(document, mesh, posed, reference_rest, animation, t) -> int:
 
 def foot_vertices(document: gl.Document, mesh: gl.SkinnedMesh, side: str) -> np.ndarray:
     """Vertices whose largest weight is a foot or toe joint of that side ("Left", "Right")."""
-    names = [document.gltf.nodes[n].name.lower() for n in mesh.joints]
-    side = side.lower()
-    columns = [c for c, n in enumerate(names) if side in n and ("foot" in n or "toe" in n)]
+    parsed = [rigmap.parse_name(document.gltf.nodes[n].name) for n in mesh.joints]
+    columns = [
+        c
+        for c, (key, own) in enumerate(parsed)
+        if own == side.lower() and ("foot" in key or "toe" in key)
+    ]
     return np.isin(mesh.influences.argmax(axis=1), columns)
+
+
+def faces(path) -> np.ndarray:
+    return gl.skinned_mesh(gl.Document.load(path)).faces

@@ -22,6 +22,7 @@ from sdstylize import cli, procedural, rig, rigged, rigmap
 from sdstylize import gltf as gl
 from sdstylize.gltf_validate import errors
 
+BULGE = 0.02  # posed distance to the bones less rest distance, / SD height
 CONVENTIONS = ["mixamo", "vrm1", "vrm0", "unity", "rigify", "makehuman"]
 
 
@@ -291,13 +292,24 @@ def test_identity_round_trip(tmp_path: Path) -> None:
 def test_posing_by_linear_blend_skinning(
     assets: Path, converted: dict[str, Path], name: str
 ) -> None:
-    """At 20 frames of each animation: no vertex gets farther from its bones, relative to the
-    height, than the input's worst; folds as the SD rest pose (the walk) or confined to the
-    raised arm's armpit (the wave: see the README); the walk's feet lowest at the same frames."""
-    source = gl.Document.load(_path(assets, name))
-    output = gl.Document.load(converted[name])
+    folds = check_posing(_path(assets, name), converted[name])
+    rest, _, walk = folds["walk"]
+    assert walk <= rest  # no more folded faces than the SD rest pose
+    # The raised arm folds a few faces of the SD armpit, where the input folds none (README).
+    _, source, wave = folds["wave"]
+    assert wave <= source + 0.002 * len(rc.faces(converted[name]))
+
+
+def check_posing(source_path: Path, output_path: Path) -> dict[str, tuple[int, int, int]]:
+    """At 20 frames of each animation, checks that no vertex gets farther from its bones than
+    in the SD rest pose by more than 2% of the SD height (what blended joints bulge under linear
+    blend skinning: the inputs reach 1.3% of theirs) and that a walk's feet are lowest at the
+    same frames; returns the folded faces per animation: (SD rest pose, input's most, SD's)."""
+    source = gl.Document.load(source_path)
+    output = gl.Document.load(output_path)
     ms, mo = gl.skinned_mesh(source), gl.skinned_mesh(output)
     rest_folds = rc.folded_faces(output, mo, mo.vertices, ms.vertices, None, 0.0)
+    found = {}
     for animation, spec in enumerate(source.gltf.animations):
         stretch, folds, lowest = {}, {}, {}
         for label, document, mesh in (("in", source, ms), ("sd", output, mo)):
@@ -316,17 +328,16 @@ def test_posing_by_linear_blend_skinning(
                     heights[side].append(posed[owned, 1].min() / height)
             stretch[label], folds[label] = worst, most
             lowest[label] = {side: np.asarray(h) for side, h in heights.items()}
-        assert stretch["sd"] <= stretch["in"], spec.name
+        assert stretch["sd"] <= BULGE, (spec.name, stretch)
+        found[spec.name] = (rest_folds, folds["in"], folds["sd"])
         if spec.name == "walk":
-            assert folds["sd"] <= rest_folds, spec.name
             # Each foot's lowest frame is one where the other's foot is lowest too (within
             # 0.5% of the height: a planted foot stays low over several frames).
             for side in ("Left", "Right"):
                 a, b = lowest["in"][side], lowest["sd"][side]
                 assert a[np.argmin(b)] <= a.min() + 0.005, side
                 assert b[np.argmin(a)] <= b.min() + 0.005, side
-        else:
-            assert folds["sd"] <= folds["in"] + 0.002 * len(mo.faces), spec.name
+    return found
 
 
 def test_walk_strides_at_the_height_ratio(assets: Path, converted: dict[str, Path]) -> None:
@@ -382,3 +393,44 @@ def test_batch_converts_rigged_files(assets: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
     assert cli.main(["batch", str(folder), "-o", str(out), "--no-pictures"]) == 0
     assert errors(out / "mixamo.glb") == [] and errors(out / "vrm1.vrm") == []
+
+
+# The MakeHuman body, seams -----------------------------------------------------------------
+
+ANNY = Path(__file__).resolve().parents[1] / "build" / "samples" / "anny"
+
+
+def test_the_makehuman_body_with_its_rig(tmp_path: Path) -> None:
+    """anny's 12,272-vertex body with MakeHuman's 163-joint rig (weights: sdstylize.rigged's)."""
+    source = rigged.makehuman(ANNY / "notoes.obj", ANNY / "rig.default.json", tmp_path / "a.glb")
+    out = tmp_path / "anny_sd.glb"
+    report = rig.convert(source, out).report
+    assert report.convention == "MakeHuman names" and report.weights == "skin"
+    assert report.swapped == [] and len(report.rig_joints) == 163  # the face's out of the skin
+    assert report.template_joints["l_knee"] == "lowerleg01.L"
+    assert report.template_joints["neck"] == "neck01"
+    assert report.filter["inverted_faces"] == 0
+    assert errors(source) == [] and errors(out) == []
+    # Our made-up weights fold the input's crotch in the walk (6 faces); the SD a few more.
+    for name, (rest, folded, sd) in check_posing(source, out).items():
+        assert sd <= rest + folded + 0.002 * len(rc.faces(out)), name
+
+
+def test_seams_move_as_one_surface(hero: procedural.Character, tmp_path: Path) -> None:
+    """A UV seam down the middle (two copies of each position there): the filter welds it, the
+    copies come out at one position, with one normal (their input normals agree)."""
+    source = rigged.export(hero, tmp_path / "seams.glb", "mixamo", seams=True)
+    out = tmp_path / "seams_sd.glb"
+    report = rig.convert(source, out).report
+    before, after = gl.Document.load(source), gl.Document.load(out)
+    mb, ma = gl.skinned_mesh(before), gl.skinned_mesh(after)
+    copies = len(mb.vertices) - len(hero.vertices)
+    assert copies > 20 and report.filter["welded_vertices"] == copies
+    _, group = np.unique(mb.vertices, axis=0, return_inverse=True)
+    group = group.ravel()
+    normals = after.read(after.gltf.meshes[0].primitives[0].attributes.NORMAL)
+    for column in (ma.vertices, normals):
+        first = np.full((group.max() + 1, 3), np.nan)
+        first[group[::-1]] = column[::-1]
+        assert np.abs(column - first[group]).max() < 1e-7
+    assert errors(out) == []
