@@ -30,6 +30,7 @@ bench: setup fuzz test-sanitize
 	$(PY) bench/proxy.py
 	$(PY) bench/embedding_accuracy.py --out bench/embedding.md
 	$(PY) bench/corpus.py
+	$(PY) bench/rig.py
 
 # The real game characters of build/samples/corpus: README table and docs/images/corpus.png.
 corpus: setup

@@ -4,7 +4,9 @@ The samples are the ones `make setup` fetched and generated (build/samples): the
 humanoid and quadruped with their exact skeletons (the files beside them), and CGAL's Armadillo,
 camel, man, Homer, cow, charging bull and rearing elephant with no skeleton file: the filter
 embeds one. Each gets its SD mesh, its report and a before/after picture; out/index.png puts all
-the pictures on one sheet."""
+the pictures on one sheet. The rigged sample (the procedural humanoid as a Mixamo-rigged glTF
+with a walk and a wave, sdstylize.rigged) goes through the rig path: out/hero_rigged_sd.glb,
+animatable, and out/hero_rigged_sd.walk.png, six frames of its walk above and below the input's."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import render
+from . import procedural, render, rig, rigged
 from .api import stylize
 
 REPO = Path(__file__).resolve().parents[2]
@@ -65,7 +67,22 @@ def main(argv: list[str] | None = None) -> int:
         labels.append(f"{name} (height / head = {measured:.2f})")
     sheet = render.contact_sheet(pictures, labels, args.out / "index.png", columns=2)
     print(f"all: {sheet}")
+    rigged_demo(args.out)
     return 0
+
+
+def rigged_demo(out: Path) -> Path:
+    """The rigged sample through the rig path, and the contact sheet of its walk."""
+    source = rigged.export(procedural.humanoid("A"), out / "hero_rigged.glb", "mixamo")
+    converted = out / "hero_rigged_sd.glb"
+    result = rig.convert(source, converted)
+    result.report.write(out / "hero_rigged_sd.report.json")
+    sheet = rig.animation_sheet(source, converted, out / "hero_rigged_sd.walk.png")
+    print(
+        f"rigged: {converted} ({result.report.convention}, {result.report.weights} weights, "
+        f"{len(result.report.animations)} animations) -> {sheet}"
+    )
+    return sheet
 
 
 if __name__ == "__main__":

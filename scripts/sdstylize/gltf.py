@@ -323,6 +323,8 @@ def skinned_mesh(document: Document) -> SkinnedMesh:
     skins = sorted({n.skin for _, n in skinned})
     joints = sorted({j for s in skins for j in gltf.skins[s].joints})
     column = {node: c for c, node in enumerate(joints)}
+    skin_column = np.full(len(gltf.nodes), -1)
+    skin_column[joints] = np.arange(len(joints))
     bind = np.full((len(joints), 4, 4), np.nan)
     for s in skins:
         skin = gltf.skins[s]
@@ -361,10 +363,11 @@ def skinned_mesh(document: Document) -> SkinnedMesh:
                         continue
                     slots = document.read_int(j_acc)
                     weights = document.read(w_acc)
-                    nodes = np.asarray(skin.joints)[slots]
-                    cols = np.vectorize(column.__getitem__)(nodes)
-                    rows = np.repeat(np.arange(len(vertices))[:, None], slots.shape[1], axis=1)
-                    np.add.at(influence, (rows, cols), weights)
+                    cols = skin_column[np.asarray(skin.joints)][slots]
+                    flat = np.arange(len(vertices))[:, None] * len(joints) + cols
+                    influence += np.bincount(
+                        flat.ravel(), weights.ravel(), minlength=influence.size
+                    ).reshape(influence.shape)
                 vertex_blocks.append(vertices)
                 influence_blocks.append(influence)
                 if attributes.NORMAL is not None:
@@ -403,9 +406,12 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray, groups: np.ndarray) 
     """Area-weighted normals summed over each vertex's group (its position's copies)."""
     corner = vertices[faces]
     face_normal = np.cross(corner[:, 1] - corner[:, 0], corner[:, 2] - corner[:, 0])
-    summed = np.zeros((groups.max() + 1, 3))
-    for c in range(3):
-        np.add.at(summed, groups[faces[:, c]], face_normal)
+    count = int(groups.max()) + 1
+    corners = groups[faces].ravel()
+    summed = np.stack(
+        [np.bincount(corners, np.repeat(face_normal[:, a], 3), minlength=count) for a in range(3)],
+        axis=1,
+    )
     normal = summed[groups]
     length = np.linalg.norm(normal, axis=1, keepdims=True)
     return np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)

@@ -348,7 +348,9 @@ def _write_skeleton(document, mesh, rig: _Rig, moved: dict[int, np.ndarray], rat
 def _write_mesh(document: gl.Document, mesh: gl.SkinnedMesh, sd: np.ndarray) -> None:
     """The SD positions into the skin's accessors, and normals recomputed: smooth across a
     seam (copies of a position whose input normals agree), per copy on a hard edge."""
-    _, groups = np.unique(mesh.vertices, axis=0, return_inverse=True)
+    # Copies of a position: exact duplicates, found by sorting the rows' bytes.
+    keys = np.ascontiguousarray(mesh.vertices).view(np.dtype((np.void, 24))).ravel()
+    _, groups = np.unique(keys, return_inverse=True)
     groups = groups.ravel()
     welded = gl.vertex_normals(sd, mesh.faces, groups)
     own = gl.vertex_normals(sd, mesh.faces, np.arange(len(sd)))
@@ -360,8 +362,13 @@ def _write_mesh(document: gl.Document, mesh: gl.SkinnedMesh, sd: np.ndarray) -> 
         if position in mesh.normals:
             accessor = mesh.normals[position]
             before = document.read(accessor)
-            mean = np.zeros((groups.max() + 1, 3))
-            np.add.at(mean, groups[rows], before)
+            mean = np.stack(
+                [
+                    np.bincount(groups[rows], before[:, a], minlength=groups.max() + 1)
+                    for a in range(3)
+                ],
+                axis=1,
+            )
             agree = np.einsum("ij,ij->i", before, mean[groups[rows]]) >= 0.999 * np.linalg.norm(
                 mean[groups[rows]], axis=1
             )
