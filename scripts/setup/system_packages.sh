@@ -8,9 +8,13 @@ packages=(
   qtbase5-dev libqt5opengl5-dev libeigen3-dev libglew-dev libgl-dev libglu1-mesa-dev
   libsuitesparse-dev libopenblas-dev nlohmann-json3-dev libgtest-dev
   clang-format python3-venv
-  nodejs npm
   xvfb xdotool openbox imagemagick x11-utils libosmesa6 libxrender1
 )
+
+# node and npm run the glTF validator (scripts/setup/gltf_validator.sh): Debian's, unless the
+# machine has them already (NodeSource's nodejs bundles npm, and conflicts with Debian's npm).
+command -v node >/dev/null || packages+=(nodejs)
+command -v npm >/dev/null || packages+=(npm)
 
 missing=()
 for p in "${packages[@]}"; do
