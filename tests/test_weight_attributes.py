@@ -99,7 +99,11 @@ def test_bad_weights_are_refused_with_the_mesh_unchanged(hero_character: Charact
     weights = hero_character.weights.copy()
     negative = weights.copy()
     negative[17, 3] = -0.5
-    _refused(hero_character, negative, match="vertex 17 on bone .* -0.5: bone weights must be")
+    _refused(
+        hero_character,
+        negative,
+        match="bone_weight_\\w+ of vertex 17 is -0.5: bone weights must be finite",
+    )
     empty = weights.copy()
     empty[40] = 0
     _refused(hero_character, empty, match="vertex 40 has no bone weight")
@@ -107,3 +111,29 @@ def test_bad_weights_are_refused_with_the_mesh_unchanged(hero_character: Charact
     names[0] = "l_tail"
     _refused(hero_character, weights, names, match="bone_weight_l_tail names no bone of the biped")
     _refused(hero_character, None, match="needs per-vertex scalar attributes named bone_weight_")
+
+
+def test_a_seam_copy_takes_its_first_copys_weights(hero_character: Character) -> None:
+    """A vertex split in two (a seam) whose later copy carries other weights: the filter welds
+    them and uses the first copy's, so the output is the unsplit mesh's."""
+    base, _ = _run(hero_character, hero_character.weights)
+    vertices = np.r_[hero_character.vertices, hero_character.vertices[:1]]
+    faces = hero_character.faces.copy()
+    face = int(np.flatnonzero((faces == 0).any(axis=1))[0])
+    faces[face][faces[face] == 0] = len(vertices) - 1
+    other = np.zeros((1, hero_character.weights.shape[1]))
+    other[0, hero_character.skeleton.head] = 1.0
+    seam = Character(
+        hero_character.mesh,
+        hero_character.skeleton_file,
+        vertices,
+        faces,
+        hero_character.skeleton,
+        np.r_[hero_character.weights, other],
+        hero_character.marked,
+        hero_character.head_radius,
+    )
+    out, report = _run(seam, seam.weights)
+    assert report["welded_vertices"] == 1
+    assert relative_difference(hero_character, out[:-1], base) <= 1e-12
+    np.testing.assert_array_equal(out[-1], out[0])

@@ -15,6 +15,7 @@
 
 #include <QApplication>
 
+#include <cmath>
 #include <memory>
 #include <new>
 
@@ -55,6 +56,18 @@ sds::WeightMatrix weight_matrix(const std::map<std::string, Eigen::VectorXd>& at
                        bones);
     }
     caller.col(bone) = values;
+  }
+  // Checked on the caller's vertices, so that a message names the vertex the user sees.
+  for (Eigen::Index i = 0; i < caller.rows(); ++i) {
+    for (Eigen::Index j = 0; j < caller.cols(); ++j)
+      if (!(std::isfinite(caller(i, j)) && caller(i, j) >= 0.0))
+        throw sds::Error(sds::meshlab::kBoneWeightPrefix + layout.bones[j].name + " of vertex " +
+                         std::to_string(i) + " is " + QString::number(caller(i, j)).toStdString() +
+                         ": bone weights must be finite and >= 0");
+    if (!(caller.row(i).sum() > 0))
+      throw sds::Error("vertex " + std::to_string(i) +
+                       " has no bone weight (its bone_weight_ attributes are all 0): give every "
+                       "vertex a weight on some bone");
   }
   const Eigen::MatrixXd w = welded.first_copy(caller);
   std::vector<Eigen::Triplet<double>> entries;
