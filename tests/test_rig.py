@@ -372,6 +372,8 @@ def test_command_line(assets: Path, tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "rigged: " in line and "skin weights" in line
     report = json.loads((tmp_path / "hero.report.json").read_text())
     assert report["rig"]["convention"].startswith("VRM 1.0")
+    assert report["pictures"] == [str(tmp_path / "hero.png")]  # the walk's contact sheet
+    assert (tmp_path / "hero.png").is_file()
     assert errors(out) == []
     skeleton = tmp_path / "hero.skeleton.json"
     assert cli.main(["skeleton-from-rig", str(_path(assets, "mixamo")), "-o", str(skeleton)]) == 0

@@ -185,6 +185,12 @@ def _convert_rigged(job: Job, key: str) -> list[dict[str, Any]]:
             report = rig.standard_report(result)
             report.variant = variant.label or None
             report.key = key
+            if job.pictures:
+                clock = time.perf_counter()
+                report.pictures.append(
+                    str(rig.picture(job.input, job.output(variant), job.picture_path(variant)))
+                )
+                report.timings["pictures"] = time.perf_counter() - clock
         except Exception as error:
             report = _failed(job, variant, _reason(error), key)
         report.timings["total"] = time.perf_counter() - start

@@ -500,3 +500,21 @@ def animation_sheet(
             pictures.append(render.render(vertices, faces, "three_quarter", size=size, frame=frame))
             labels.append(f"{name}, t = {t:.2f} s")
     return render.contact_sheet(pictures, labels, path, columns=frames)
+
+
+def picture(
+    source: str | os.PathLike[str], converted: str | os.PathLike[str], path: str | os.PathLike[str]
+) -> Path:
+    """The command's picture of a rigged conversion: six frames of its first animation (input
+    above, SD below), or without animations the rest poses before and after."""
+    from . import render
+
+    document = gl.Document.load(source)
+    if document.gltf.animations:
+        return animation_sheet(source, converted, path)
+    before = gl.skinned_mesh(document)
+    after = gl.skinned_mesh(gl.Document.load(converted))
+    return render.before_after(
+        (before.vertices, before.faces), (after.vertices, after.faces), path,
+        views=("front", "side", "three_quarter"),
+    )  # fmt: skip
