@@ -436,3 +436,23 @@ def test_seams_move_as_one_surface(hero: procedural.Character, tmp_path: Path) -
         first[group[::-1]] = column[::-1]
         assert np.abs(column - first[group]).max() < 1e-7
     assert errors(out) == []
+
+
+def test_a_character_facing_minus_z_keeps_its_sides(
+    hero: procedural.Character, tmp_path: Path
+) -> None:
+    """VRM 0.x characters face -Z: their left is -X, and nothing is swapped."""
+    turn = np.array([-1.0, 1.0, -1.0])  # half a turn about +Y
+    turned = dataclasses.replace(
+        hero,
+        vertices=hero.vertices * turn,
+        faces=hero.faces,
+        joints={k: v * turn for k, v in hero.joints.items()},
+    )
+    source = rigged.export(turned, tmp_path / "turned.vrm", "vrm0")
+    _, skeleton = rig.skeleton_from_rig(source, tmp_path / "turned.skeleton.json")
+    assert skeleton.swapped == []
+    assert skeleton.joints["l_hip"][0] < 0 < skeleton.joints["r_hip"][0]
+    out = tmp_path / "turned_sd.vrm"
+    rig.convert(source, out)
+    assert errors(out) == []
