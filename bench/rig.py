@@ -25,6 +25,7 @@ from readme import update_section
 REPO = Path(__file__).resolve().parents[1]
 CACHE = REPO / "build" / "bench"
 README_BEGIN, README_END = "<!-- bench:rig -->", "<!-- /bench:rig -->"
+WEIGHTS_BEGIN, WEIGHTS_END = "<!-- bench:rig-weights -->", "<!-- /bench:rig-weights -->"
 BOUND = 1.3
 
 _FILTER_ALONE = r"""
@@ -63,6 +64,65 @@ result = rig.convert(sys.argv[1], sys.argv[2])
 print(json.dumps({"seconds": time.perf_counter() - start, "timings": result.report.timings,
                   "inverted_faces": result.report.filter["inverted_faces"]}))
 """
+
+
+# One conversion with the given weights, and the real-character checks (sdstylize.quality).
+_WEIGHTS = r"""
+import json, sys
+import numpy as np
+from sdstylize import load, quality, rig
+from sdstylize.skeleton import Skeleton
+load()
+result = rig.convert(sys.argv[1], weights=sys.argv[2])
+f, used = result.report.filter, result.skeleton
+skeleton = Skeleton.parse(json.dumps(used))
+up = np.asarray(used["joints"]["neck"]) - np.asarray(used["joints"]["pelvis"])
+checks = quality.measure(result.mesh.vertices, result.vertices, result.mesh.faces,
+                         up=up / np.linalg.norm(up), expected_template="biped",
+                         skeleton=skeleton, head_proportion=f["measured_head_proportion"])
+print(json.dumps({"time_weights": f["time_weights"], "time_solve": f["time_solve"],
+                  "filter": result.report.timings["filter"], "repaired": f["repaired_faces"],
+                  "folds": f["inverted_faces"], "head_proportion": f["measured_head_proportion"],
+                  "clean": checks.clean, "failures": checks.failures()}))
+"""
+
+
+def makehuman() -> Path | None:
+    anny = REPO / "build" / "samples" / "anny"
+    if not (anny / "notoes.obj").is_file():
+        return None
+    path = CACHE / "anny_rigged.glb"
+    if not path.is_file():
+        from sdstylize import rigged
+
+        CACHE.mkdir(parents=True, exist_ok=True)
+        rigged.makehuman(anny / "notoes.obj", anny / "rig.default.json", path)
+    return path
+
+
+def weights_table(characters: dict[str, Path]) -> tuple[str, dict]:
+    """Skin against heat weights on each character: times (medians of 3 fresh processes),
+    folds, the real-character checks."""
+    rows, measured = [], {}
+    for name, path in characters.items():
+        for weights in ("skin", "heat"):
+            runs = [run(_WEIGHTS, str(path), weights) for _ in range(3)]
+            m = dict(runs[0])  # the same result each time; the times vary: their medians
+            for key in ("time_weights", "time_solve", "filter"):
+                m[key] = statistics.median(r[key] for r in runs)
+            measured[f"{name}/{weights}"] = m
+            verdict = "yes" if m["clean"] else "no: " + "; ".join(m["failures"])
+            rows.append(
+                f"| {name} | {weights} | {m['time_weights']:.2f} s | {m['time_solve']:.2f} s | "
+                f"{m['filter']:.2f} s | {m['repaired']} | {m['folds']} | "
+                f"{m['head_proportion']:.2f} | {verdict} |"
+            )
+    table = (
+        "| character | weights | weights phase | solve (with repair) | filter | folds repaired "
+        "| folds left | head proportion | checks of the real characters |\n"
+        "|---|---|---:|---:|---:|---:|---:|---:|---|\n" + "\n".join(rows) + "\n"
+    )
+    return table, measured
 
 
 def asset(vertices: int) -> Path:
@@ -116,12 +176,19 @@ def main() -> None:
         f"{phase['read']:.3f} s | {phase['map']:.3f} s | {phase['filter']:.2f} s | "
         f"{phase['write']:.3f} s | {phase['save']:.3f} s |\n"
     )
+    characters = {f"procedural biped, {vertices:,} vertices": source}
+    if (anny := makehuman()) is not None:
+        characters["MakeHuman body, 12,272 vertices"] = anny
+    weights, result["weights"] = weights_table(characters)
     (REPO / "bench" / "rig.json").write_text(json.dumps(result, indent=2) + "\n")
     (REPO / "bench" / "rig.md").write_text(
-        f"Medians of {args.runs} fresh processes each (`bench/rig.py`).\n\n{table}"
+        f"Medians of {args.runs} fresh processes each (`bench/rig.py`).\n\n{table}\n"
+        f"Skin weights against heat weights (medians of 3 runs):\n\n{weights}"
     )
     update_section(README_BEGIN, README_END, table)
+    update_section(WEIGHTS_BEGIN, WEIGHTS_END, weights)
     print(table)
+    print(weights)
     if ratio > BOUND:
         sys.exit(f"the glTF path takes {ratio:.2f} times the filter alone (bound {BOUND})")
 

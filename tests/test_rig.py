@@ -456,3 +456,25 @@ def test_a_character_facing_minus_z_keeps_its_sides(
     out = tmp_path / "turned_sd.vrm"
     rig.convert(source, out)
     assert errors(out) == []
+
+
+def _renamed(path: Path, renames: dict[str, str]) -> tuple[list[str], rig._Rig]:
+    """The rig mapped with some joints renamed, and the nodes' names."""
+    document = gl.Document.load(path)
+    for node in document.gltf.nodes:
+        node.name = renames.get(node.name, node.name)
+    names = [node.name for node in document.gltf.nodes]
+    return names, rig._rig(document, gl.skinned_mesh(document), None)
+
+
+def test_missing_joints(assets: Path, hero: procedural.Character) -> None:
+    # No neck joint: the neck goes at shoulder height, the unknown joint with its parent.
+    names, mapped = _renamed(_path(assets, "mixamo"), {"mixamorig:Neck": "mixamorig:Thing"})
+    assert mapped.skeleton.sources["neck"].startswith("at shoulder height")
+    error = np.linalg.norm(mapped.skeleton.joints["neck"] - hero.joints["neck"]) / hero.height
+    assert error < 0.02
+    thing = names.index("mixamorig:Thing")
+    assert mapped.skeleton.node_bone[thing] == "neck"  # an unnamed joint above the chest
+    # No hand joint: the rig does not map, and the reason names it.
+    _, mapped = _renamed(_path(assets, "mixamo"), {"mixamorig:LeftHand": "mixamorig:Paw"})
+    assert mapped.skeleton is None and "leftHand" in mapped.reason

@@ -444,6 +444,9 @@ def template_skeleton(
             while ancestor >= 0 and ancestor not in node_bone:
                 ancestor = parent[ancestor]
             bone = node_bone[ancestor] if ancestor >= 0 else "spine_lower"
+            t = (position[node] - joints["pelvis"]).dot(torso) / torso.dot(torso)
+            if bone == "spine_upper" and node not in rig.chain and t >= 1.0:
+                bone = "neck"  # an unnamed joint above the chest, below the head: the neck's
         node_bone[node] = bone
 
     # The ends: the rig's end joints, or the mesh along the bone.
