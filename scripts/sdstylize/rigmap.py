@@ -454,39 +454,31 @@ def template_skeleton(
         members = [n for n in influence_nodes if node_bone.get(n) == bone]
         return _owned(influences, influence_nodes, members)
 
-    ends = (("head_top", "headTop", "head", lambda s: joints["head"] - joints["neck"], "head"),)
+    # (template joint, the rig's end joint, the bone's start, the template bone)
+    ends = [("head_top", "headTop", "head", "head")]
     for letter in "lr":
         arm, leg = side_joint(letter, "arm"), side_joint(letter, "leg")
-        ends += (
-            (
-                f"{letter}_hand",
-                arm + "HandTip",
-                f"{letter}_wrist",
-                lambda s, letter=letter: joints[f"{letter}_wrist"] - joints[f"{letter}_elbow"],
-                f"{letter}_hand",
-            ),
-            (
-                f"{letter}_toe",
-                leg + "ToesEnd",
-                f"{letter}_ankle",
-                lambda s, letter=letter, leg=leg: _foot_direction(
-                    at, leg, joints[f"{letter}_ankle"], up, vertices, owned_by(f"{letter}_foot")
-                ),
-                f"{letter}_foot",
-            ),
-        )
-    for joint, bone, start, direction, template_bone in ends:
-        if bone in b:
-            put(joint, at[bone], label(bone))
+        ends.append((f"{letter}_hand", arm + "HandTip", f"{letter}_wrist", f"{letter}_hand"))
+        ends.append((f"{letter}_toe", leg + "ToesEnd", f"{letter}_ankle", f"{letter}_foot"))
+    for joint, end, start, template_bone in ends:
+        if end in b:
+            put(joint, at[end], label(end))
             continue
-        d = direction(None)
-        d = d / np.linalg.norm(d)
         owned = owned_by(template_bone)
         if len(owned) == 0:
             raise RigMapError(
                 f"no vertex weighs mostly on the rig's {template_bone} joints, so its end "
                 f"({joint}) cannot be found on the mesh: add an end joint or a mapping file"
             )
+        if joint == "head_top":
+            d = joints["head"] - joints["neck"]
+        elif joint.endswith("_hand"):
+            d = joints[start] - joints[f"{joint[0]}_elbow"]
+        else:  # the toe tip lies forward along the ground
+            toes = f"{side_joint(joint[0], 'leg')}Toes"
+            d = (at[toes] if toes in at else vertices[owned].mean(axis=0)) - joints[start]
+            d = d - d.dot(up) * up
+        d = d / np.linalg.norm(d)
         reach = float((vertices[owned] - joints[start]).dot(d).max())
         put(
             joint,
@@ -496,13 +488,6 @@ def template_skeleton(
     missing_joints = [j for j in _template_joints() if j not in joints]
     assert not missing_joints, missing_joints
     return TemplateSkeleton(joints, sources, node_bone, swapped)
-
-
-def _foot_direction(at, leg, ankle, up, vertices, owned) -> np.ndarray:
-    toes = at[f"{leg}Toes"] if f"{leg}Toes" in at else vertices[owned].mean(axis=0)
-    d = toes - ankle
-    d = d - d.dot(up) * up  # the toe tip is forward along the ground
-    return d
 
 
 def _owned(influences: np.ndarray, nodes: list[int], members: list[int]) -> np.ndarray:
