@@ -300,7 +300,9 @@ def test_posing_by_linear_blend_skinning(
     assert wave <= source + 0.002 * len(rc.faces(converted[name]))
 
 
-def check_posing(source_path: Path, output_path: Path) -> dict[str, tuple[int, int, int]]:
+def check_posing(
+    source_path: Path, output_path: Path, bulge: float = BULGE
+) -> dict[str, tuple[int, int, int]]:
     """At 20 frames of each animation, checks that no vertex gets farther from its bones than
     in the SD rest pose by more than 2% of the SD height (what blended joints bulge under linear
     blend skinning: the inputs reach 1.3% of theirs) and that a walk's feet are lowest at the
@@ -314,10 +316,11 @@ def check_posing(source_path: Path, output_path: Path) -> dict[str, tuple[int, i
         stretch, folds, lowest = {}, {}, {}
         for label, document, mesh in (("in", source, ms), ("sd", output, mo)):
             height = np.ptp(mesh.vertices[:, 1])
-            _, joints = gl.pose(document, mesh, None, 0.0)
-            rest = rc.bone_distance(mesh.vertices, mesh, *rc.bone_segments(document, mesh, joints))
+            posed_rest, joints = gl.pose(document, mesh, None, 0.0)
+            rest = rc.bone_distance(posed_rest, mesh, *rc.bone_segments(document, mesh, joints))
             worst, most = 0.0, 0
-            feet = {side: rc.foot_vertices(document, mesh, side) for side in ("Left", "Right")}
+            sides = ("Left", "Right") if spec.name == "walk" else ()
+            feet = {side: rc.foot_vertices(document, mesh, side) for side in sides}
             heights = {side: [] for side in feet}
             for t in rc.frames(document, animation):
                 posed, joints = gl.pose(document, mesh, animation, t)
@@ -328,7 +331,7 @@ def check_posing(source_path: Path, output_path: Path) -> dict[str, tuple[int, i
                     heights[side].append(posed[owned, 1].min() / height)
             stretch[label], folds[label] = worst, most
             lowest[label] = {side: np.asarray(h) for side, h in heights.items()}
-        assert stretch["sd"] <= BULGE, (spec.name, stretch)
+        assert stretch["sd"] <= bulge, (spec.name, stretch)
         found[spec.name] = (rest_folds, folds["in"], folds["sd"])
         if spec.name == "walk":
             # Each foot's lowest frame is one where the other's foot is lowest too (within
@@ -478,3 +481,29 @@ def test_missing_joints(assets: Path, hero: procedural.Character) -> None:
     # No hand joint: the rig does not map, and the reason names it.
     _, mapped = _renamed(_path(assets, "mixamo"), {"mixamorig:LeftHand": "mixamorig:Paw"})
     assert mapped.skeleton is None and "leftHand" in mapped.reason
+
+
+KHRONOS = Path(__file__).resolve().parents[1] / "build" / "samples" / "khronos"
+
+
+def test_a_real_rigged_gltf_from_debian(tmp_path: Path) -> None:
+    """Khronos' RiggedFigure (Debian's qt3d5-examples): unnamed joints, so the automatic
+    skeleton; a Z-up skeleton turned upright by its root node (the rest pose is the bind pose
+    placed in the world); skin weights that do not sum to 1 (the validator's errors on the
+    input), made valid; 19 animations kept."""
+    source = KHRONOS / "RiggedFigure" / "RiggedFigure.gltf"
+    out = tmp_path / "figure_sd.gltf"
+    assert errors(source)  # the input's own weights
+    report = rig.convert(source, out).report
+    assert report.skeleton == "automatic" and "no joint for head" in report.fallback
+    assert report.renormalized_weights > 0 and len(report.animations) == 19
+    assert errors(out) == []
+    before, after = gl.Document.load(source), gl.Document.load(out)
+    mb, ma = gl.skinned_mesh(before), gl.skinned_mesh(after)
+    # The output's rest pose is its bind pose placed as the input's is.
+    rest_in, _ = gl.pose(before, mb, None, 0.0)
+    rest_out, _ = gl.pose(after, ma, None, 0.0)
+    up = np.array([0.0, 1.0, 0.0])
+    assert (rest_out @ up).min() == pytest.approx((rest_in @ up).min(), abs=1e-5)
+    folds = check_posing(source, out, bulge=0.05)
+    assert all(sd <= rest + folded + 2 for rest, folded, sd in folds.values())

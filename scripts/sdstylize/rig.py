@@ -60,6 +60,8 @@ class RigReport:
     rig_joints: dict[str, str] = field(default_factory=dict)
     height_ratio: float = 1.0
     lift: list[float] = field(default_factory=list)  # the move onto the input's floor
+    renormalized_weights: int = 0  # vertices whose skin weights did not sum to 1 (invalid glTF)
+    warnings: list[str] = field(default_factory=list)
     vertices: int = 0
     joints: int = 0
     animations: list[str] = field(default_factory=list)
@@ -93,7 +95,9 @@ class _Rig:
     """What the rig gave: its skeleton (None: the automatic one) and each node's bone."""
 
     nodes: list[int]  # the nodes that move: skin joints and their mesh-less descendants
-    position: dict[int, np.ndarray]
+    position: dict[int, np.ndarray]  # rest positions, in bind space
+    space: np.ndarray  # bind space to world (4x4)
+    rest_off: float  # how far the rest pose is from the bind pose, over the mesh's size
     skeleton: rigmap.TemplateSkeleton | None
     mapping: rigmap.RigMap | None
     reason: str | None
@@ -117,9 +121,25 @@ def _rig(document: gl.Document, mesh: gl.SkinnedMesh, mapping_file) -> _Rig:
                 moving.add(i)
                 changed = True
     nodes = sorted(moving)
-    position = {n: world[n, :3, 3].copy() for n in nodes}
+    # Bind space (the skinned vertices') to world: joint world times inverse bind, the same for
+    # every joint when the rest pose is the bind pose (up to the skeleton's own placement: a
+    # root node turning a Z-up rig upright, say).
+    to_world = world[mesh.joints] @ np.linalg.inv(mesh.bind)
+    root = min(range(len(mesh.joints)), key=lambda c: _depth(parent, mesh.joints[c]))
+    space = to_world[root]
+    from_world = np.linalg.inv(space)
+    position = {n: (from_world @ world[n])[:3, 3].copy() for n in nodes}
     for c, n in enumerate(mesh.joints):
         position[n] = mesh.bind[c, :3, 3].copy()
+    # How far a vertex could move between the two poses, in parts of the mesh's size.
+    size = float(np.ptp(mesh.vertices, axis=0).max()) or 1.0
+    difference = to_world - space
+    rest_off = float(
+        (
+            np.abs(difference[:, :3, :3]).sum(axis=2).max(axis=1)
+            + np.abs(difference[:, :3, 3]).max(axis=1) / size
+        ).max()
+    )
     names = [node.name or f"node{i}" for i, node in enumerate(gltf.nodes)]
     mapping = rigmap.read_mapping_file(mapping_file) if mapping_file else None
     try:
@@ -130,8 +150,8 @@ def _rig(document: gl.Document, mesh: gl.SkinnedMesh, mapping_file) -> _Rig:
     except rigmap.RigMapError as error:
         if mapping is not None:
             raise
-        return _Rig(nodes, position, None, None, str(error))
-    return _Rig(nodes, position, skeleton, rig, None)
+        return _Rig(nodes, position, space, rest_off, None, None, str(error))
+    return _Rig(nodes, position, space, rest_off, skeleton, rig, None)
 
 
 def convert(
@@ -217,6 +237,9 @@ def convert(
     else:
         up = input_joints["chest"] - 0.5 * (input_joints["l_wrist"] + input_joints["r_wrist"])
     up /= np.linalg.norm(up)
+    axis = np.eye(3)[np.argmax(np.abs(up))] * np.sign(up[np.argmax(np.abs(up))])
+    if up @ axis > np.cos(np.radians(15)):
+        up = axis  # a character standing along an axis: its floor is that axis's
     lift = float((mesh.vertices @ up).min() - (sd @ up).min()) * up
     sd += lift
     target = {j: p + lift for j, p in target.items()}
@@ -225,6 +248,7 @@ def convert(
     }
     _write_skeleton(document, mesh, rig, moved, ratio)
     _write_mesh(document, mesh, sd)
+    renormalized = _normalize_skin_weights(document, mesh)
     timings["write"] = time.perf_counter() - clock
 
     names = [n.name or f"node{i}" for i, n in enumerate(document.gltf.nodes)]
@@ -245,6 +269,16 @@ def convert(
         filter={k: v for k, v in values.items() if isinstance(v, (bool, int, float))},
     )
     report.lift = [float(v) for v in lift]
+    report.renormalized_weights = renormalized
+    if renormalized:
+        report.warnings.append(
+            f"the skin weights of {renormalized} vertices did not sum to 1 (invalid glTF): they "
+            "were divided by their sum"
+        )
+    if rig.rest_off > 1e-4:
+        report.warnings.append(
+            "the rig's rest pose is not its bind pose: the output's rest pose is its bind pose"
+        )
     result = RigResult(document, mesh, sd, report, used, target)
     if output is not None:
         clock = time.perf_counter()
@@ -282,8 +316,9 @@ def _write_skeleton(document, mesh, rig: _Rig, moved: dict[int, np.ndarray], rat
     world = document.world_matrices()
     column = {n: c for c, n in enumerate(mesh.joints)}
     new_world = {}
+    from_world = np.linalg.inv(rig.space)
     for n in sorted(rig.nodes, key=lambda n: _depth(parent, n)):
-        base = mesh.bind[column[n]] if n in column else world[n]
+        base = mesh.bind[column[n]] if n in column else from_world @ world[n]
         new_world[n] = base.copy()
         new_world[n][:3, 3] = moved[n]
     old_translation, new_translation, roots = {}, {}, set()
@@ -291,8 +326,8 @@ def _write_skeleton(document, mesh, rig: _Rig, moved: dict[int, np.ndarray], rat
         p = parent[n]
         if p in new_world:
             parent_world = new_world[p]
-        else:
-            parent_world = world[p] if p >= 0 else np.eye(4)
+        else:  # bind space to the unchanged parent's
+            parent_world = from_world @ (world[p] if p >= 0 else np.eye(4))
             roots.add(n)
         local = np.linalg.inv(parent_world) @ new_world[n]
         node = gltf.nodes[n]
@@ -376,6 +411,31 @@ def _write_mesh(document: gl.Document, mesh: gl.SkinnedMesh, sd: np.ndarray) -> 
             missing = np.linalg.norm(normal, axis=1) == 0
             normal[missing] = before[missing]
             document.write(accessor, normal)
+
+
+def _normalize_skin_weights(document: gl.Document, mesh: gl.SkinnedMesh) -> int:
+    """Skin weights that do not sum to 1 (which glTF requires; the validator says so) are
+    divided by their sum, float ones in place; returns how many vertices needed it."""
+    fixed, done = 0, set()
+    for p in mesh.primitives:
+        attributes = document.gltf.meshes[p.mesh].primitives[p.primitive].attributes
+        accessors = [
+            a for a in (getattr(attributes, f"WEIGHTS_{i}", None) for i in (0, 1)) if a is not None
+        ]
+        if not accessors or tuple(accessors) in done:
+            continue
+        done.add(tuple(accessors))
+        if any(document.gltf.accessors[a].componentType != 5126 for a in accessors):
+            continue  # normalised integers: exporters quantize them to sum exactly
+        blocks = [document.read(a) for a in accessors]
+        total = sum(b.sum(axis=1) for b in blocks)
+        bad = (np.abs(total - 1.0) > 5e-7) & (total > 0)
+        if bad.any():
+            for a, b in zip(accessors, blocks, strict=True):
+                b[bad] /= total[bad, None]
+                document.write(a, b)
+            fixed += int(bad.sum())
+    return fixed
 
 
 def _depth(parent: list[int], node: int) -> int:

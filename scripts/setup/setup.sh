@@ -59,3 +59,5 @@ fi
 
 # The glTF validator the rig tests run on every glTF they write (issue 11).
 ln -sfn "$(bash scripts/setup/gltf_validator.sh)" build/gltf-validator
+# Real rigged glTF characters (the Khronos samples Debian ships), for the rig tests.
+ln -sfn "$(bash scripts/setup/fetch_rigged.sh)" build/samples/khronos
