@@ -607,4 +607,5 @@ def _describe_rig(report: Report, variant: str) -> str:
         f"{r['height_ratio']:.3g}, {report.quality['inverted_faces']} inverted faces, "
         f"{report.timings.get('total', 0.0):.2f} s; {how}"
         + (f"\n  {r['fallback']}" if r["fallback"] else "")
+        + "".join(f"\n  warning: {w}" for w in report.warnings)
     )

@@ -246,9 +246,12 @@ def convert(
     moved = {
         n: (transforms[node_bone[n]] @ np.r_[rig.position[n], 1.0])[:3] + lift for n in rig.nodes
     }
-    _write_skeleton(document, mesh, rig, moved, ratio)
-    _write_mesh(document, mesh, sd)
-    renormalized = _normalize_skin_weights(document, mesh)
+    try:
+        _write_skeleton(document, mesh, rig, moved, ratio)
+        _write_mesh(document, mesh, sd)
+        renormalized = _normalize_skin_weights(document, mesh)
+    except gl.GltfError as error:
+        raise RigError(str(error)) from error
     timings["write"] = time.perf_counter() - clock
 
     names = [n.name or f"node{i}" for i, n in enumerate(document.gltf.nodes)]
@@ -519,6 +522,7 @@ def standard_report(result: RigResult) -> Report:
         },
         filter=values,
         timings=dict(rig_report.timings),
+        warnings=list(rig_report.warnings),
         rig={k: v for k, v in rig_report.as_dict().items() if k not in ("filter", "parameters")},
     )
 
