@@ -507,3 +507,27 @@ def test_a_real_rigged_gltf_from_debian(tmp_path: Path) -> None:
     assert (rest_out @ up).min() == pytest.approx((rest_in @ up).min(), abs=1e-5)
     folds = check_posing(source, out, bulge=0.05)
     assert all(sd <= rest + folded + 2 for rest, folded, sd in folds.values())
+
+
+def test_a_mapping_file_maps_the_real_figure(tmp_path: Path) -> None:
+    """RiggedFigure's unnamed joints are node<index> to a mapping file: with one, its own
+    skeleton and skin weights are used."""
+    nodes = {
+        "hips": 2, "spine": 11, "upperChest": 12, "neck": 19, "head": 20,
+        "leftUpperLeg": 7, "leftLowerLeg": 8, "leftFoot": 9, "leftToes": 10,
+        "rightUpperLeg": 3, "rightLowerLeg": 4, "rightFoot": 5, "rightToes": 6,
+        "leftUpperArm": 16, "leftLowerArm": 17, "leftHand": 18,
+        "rightUpperArm": 13, "rightLowerArm": 14, "rightHand": 15,
+    }  # fmt: skip
+    mapping = tmp_path / "figure.map.json"
+    bones = {bone: f"node{n}" for bone, n in nodes.items()}
+    mapping.write_text(json.dumps({"format": "sdstylize-rig-map", "version": 1, "bones": bones}))
+    source = KHRONOS / "RiggedFigure" / "RiggedFigure.gltf"
+    out = tmp_path / "figure_sd.glb"
+    report = rig.convert(source, out, mapping_file=mapping).report
+    assert report.skeleton == "rig" and report.weights == "skin"
+    assert report.convention == "mapping file" and report.swapped == []
+    assert report.template_joints["l_knee"] == "node8"
+    assert errors(out) == []
+    folds = check_posing(source, out, bulge=0.05)
+    assert all(sd <= rest + folded + 2 for rest, folded, sd in folds.values())
