@@ -106,6 +106,50 @@ TEST(Stylizer, RefusesBadParameters) {
   EXPECT_THROW(ok.stylize({{9.0, 0.0, 0.5}, 0.0, 0.0}), Error);
 }
 
+TEST(Stylizer, GivenBoneWeightsReplaceTheHeatWeights) {
+  const StylizeSetup heat_setup = test::ellipsoid_setup(3);
+  const Stylizer heat(heat_setup);
+  // The heat weights themselves, scaled (they are normalised): the same result.
+  StylizeSetup given = heat_setup;
+  given.bone_weights = heat.rig().weights * 3.0;
+  const Stylizer same(given);
+  const StylizeParameters p{{2.5, 0.0, 0.8}, 0.0, 0.0};
+  EXPECT_LT((same.stylize(p).V - heat.stylize(p).V).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_TRUE(same.rig().weights.isApprox(heat.rig().weights, 1e-15));
+  // Every vertex on the first bone alone: the rig binds exactly that.
+  const int n = static_cast<int>(given.V.rows());
+  given.bone_weights = WeightMatrix(n, given.skeleton.layout->bone_count());
+  for (int i = 0; i < n; ++i) given.bone_weights.insert(i, 0) = 1.0;
+  const Stylizer one_bone(given);
+  EXPECT_EQ(one_bone.rig().weights.nonZeros(), n);
+  EXPECT_EQ(one_bone.rig().dominant_bone.maxCoeff(), 0);
+}
+
+TEST(Stylizer, RefusesBadBoneWeights) {
+  StylizeSetup setup = test::ellipsoid_setup(3);
+  const int n = static_cast<int>(setup.V.rows());
+  const int bones = setup.skeleton.layout->bone_count();
+  auto refused = [&](const WeightMatrix& w, const std::string& words) {
+    StylizeSetup s = setup;
+    s.bone_weights = w;
+    try {
+      const Stylizer stylizer(s);
+      ADD_FAILURE() << "accepted: " << words;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  WeightMatrix w(n, bones);
+  for (int i = 0; i < n; ++i) w.insert(i, 1) = 1.0;
+  WeightMatrix negative = w;
+  negative.coeffRef(5, 1) = -1.0;
+  refused(negative, "the bone weight of vertex 5 on bone");
+  WeightMatrix empty = w;
+  empty.coeffRef(7, 1) = 0.0;
+  refused(empty, "vertex 7 has no bone weight");
+  refused(WeightMatrix(n, bones + 1), "one column per biped bone");
+}
+
 TEST(AttachedParts, FollowTheAffineDeformationOfTheBodyUnderThem) {
   // A ball (the body) and a small ball touching it (an eye): under any affine map of the body
   // the eye moves with exactly that map.
