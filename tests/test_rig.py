@@ -531,3 +531,18 @@ def test_a_mapping_file_maps_the_real_figure(tmp_path: Path) -> None:
     assert errors(out) == []
     folds = check_posing(source, out, bulge=0.05)
     assert all(sd <= rest + folded + 2 for rest, folded, sd in folds.values())
+
+
+def test_every_primitive_of_the_skinned_mesh(hero: procedural.Character, tmp_path: Path) -> None:
+    """Two primitives on one vertex accessor (one per material, as exporters write them): the
+    accessor is the filter's mesh once, both index lists are its faces, and both stay as
+    they were."""
+    source = rigged.export(hero, tmp_path / "two.glb", "mixamo", primitives=2)
+    out = tmp_path / "two_sd.glb"
+    result = rig.convert(source, out)
+    assert len(result.mesh.vertices) == len(hero.vertices)
+    assert len(result.mesh.faces) == len(hero.faces)
+    before, after = gl.Document.load(source), gl.Document.load(out)
+    for a, b in zip(before.gltf.meshes[0].primitives, after.gltf.meshes[0].primitives, strict=True):
+        np.testing.assert_array_equal(before.read_int(a.indices), after.read_int(b.indices))
+    assert errors(out) == []

@@ -210,11 +210,13 @@ def export(
     ends: bool = True,
     swap: tuple[str, ...] = (),
     seams: bool = False,
+    primitives: int = 1,
 ) -> Path:
     """Write `character` (a biped) as a rigged, animated glTF (.glb, .gltf or .vrm).
 
     `seams` splits the vertices along the mid-plane as a UV seam does (two copies of each
-    position there, one per side's faces)."""
+    position there, one per side's faces); `primitives` 2 puts the faces above the hips in a
+    second primitive on the same vertices (as one per material)."""
     if character.template != "biped":
         raise ValueError("only bipeds are rigged")
     vertices = np.asarray(character.vertices, float)
@@ -288,6 +290,7 @@ def export(
         animations,
         extensions,
         seams,
+        primitives,
     )  # fmt: skip
 
 
@@ -303,6 +306,7 @@ def write_rigged(
     animations: dict[str, dict],
     extensions: dict | None = None,
     seams: bool = False,
+    primitives: int = 1,
 ) -> Path:
     """A skinned glTF: joints `names` (rest rotation identity, at `positions`, under an
     "Armature" node; node i + 1 is joint i), the mesh skinned to joints `skin` by `weights`
@@ -329,7 +333,12 @@ def write_rigged(
         WEIGHTS_0=blob.accessor(weights[rows, top], "VEC4", 34962),
     )
     puff = blob.accessor(0.01 * height * normals, "VEC3", 34962, bounds=True)
-    indices = blob.accessor(faces.ravel(), "SCALAR", 34963, component=5125)
+    if primitives == 2:
+        upper = vertices[faces].mean(axis=1)[:, 1] > positions[0][1]
+        parts = [faces[~upper], faces[upper]]
+    else:
+        parts = [faces]
+    indices = [blob.accessor(f.ravel(), "SCALAR", 34963, component=5125) for f in parts]
     image = io.BytesIO()
     Image.fromarray(_checker()).save(image, format="PNG")
     image_view = blob.view(image.getvalue())
@@ -369,8 +378,8 @@ def write_rigged(
         nodes=nodes,
         meshes=[pygltflib.Mesh(
             name="Body",
-            primitives=[pygltflib.Primitive(attributes=attributes, indices=indices, material=0,
-                                            targets=[{"POSITION": puff}])],
+            primitives=[pygltflib.Primitive(attributes=attributes, indices=i, material=0,
+                                            targets=[{"POSITION": puff}]) for i in indices],
             weights=[0.0],
             extras={"targetNames": ["puff"]})],
         skins=[pygltflib.Skin(joints=[j + 1 for j in skin], inverseBindMatrices=ibm)],
