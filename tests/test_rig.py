@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pygltflib
 import pymeshlab
 import pytest
 import rigcheck as rc
@@ -546,3 +547,36 @@ def test_every_primitive_of_the_skinned_mesh(hero: procedural.Character, tmp_pat
     for a, b in zip(before.gltf.meshes[0].primitives, after.gltf.meshes[0].primitives, strict=True):
         np.testing.assert_array_equal(before.read_int(a.indices), after.read_int(b.indices))
     assert errors(out) == []
+
+
+def test_shared_translation_samplers_get_their_own(assets: Path, tmp_path: Path) -> None:
+    """Two joints' translation channels on one sampler (valid glTF): each comes out scaled as
+    its own bone, the other channels' data untouched."""
+    document = gl.Document.load(_path(assets, "mixamo"))
+    names = [n.name for n in document.gltf.nodes]
+    hips, thigh = names.index("mixamorig:Hips"), names.index("mixamorig:LeftUpLeg")
+    walk = document.gltf.animations[0]
+    shared = next(c for c in walk.channels if c.target.node == hips).sampler
+    walk.channels.append(
+        pygltflib.AnimationChannel(
+            sampler=shared, target=pygltflib.AnimationChannelTarget(node=thigh, path="translation")
+        )
+    )
+    source = document.save(tmp_path / "shared.glb")
+    out = tmp_path / "shared_sd.glb"
+    result = rig.convert(source, out)
+    assert errors(out) == []
+    before, after = gl.Document.load(source), gl.Document.load(out)
+    keys = before.read(before.gltf.animations[0].samplers[shared].output)
+    for node, scale in ((hips, result.report.height_ratio), (thigh, None)):
+        old = np.asarray(before.gltf.nodes[node].translation)
+        new = np.asarray(after.gltf.nodes[node].translation)
+        if scale is None:
+            scale = np.linalg.norm(new) / np.linalg.norm(old)
+        channel = next(
+            c
+            for c in after.gltf.animations[0].channels
+            if c.target.node == node and c.target.path == "translation"
+        )
+        got = after.read(after.gltf.animations[0].samplers[channel.sampler].output)
+        np.testing.assert_allclose(got, new + scale * (keys - old), atol=1e-6)

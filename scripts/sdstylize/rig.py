@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+import pygltflib
 import pymeshlab
 
 from . import FILTER, load, meshio, rigmap
@@ -348,14 +349,17 @@ def _write_skeleton(document, mesh, rig: _Rig, moved: dict[int, np.ndarray], rat
             raise RigError("a skin has no inverse bind matrices: re-export the rig with them")
         inverse = np.stack([np.linalg.inv(new_world[j]) for j in skin.joints])
         document.write(skin.inverseBindMatrices, inverse.transpose(0, 2, 1).reshape(-1, 16))
-    # Translation channels: the rest translation moves, the motion around it scales.
-    users: dict[int, int] = {}
-    for animation in gltf.animations:
+    # Translation channels: the rest translation moves, the motion around it scales. A sampler
+    # or output that other channels share gets a copy of its own, the others keep theirs.
+    channels_of: dict[tuple[int, int], int] = {}
+    samplers_of: dict[int, set[tuple[int, int]]] = {}
+    for a, animation in enumerate(gltf.animations):
         for channel in animation.channels:
-            users[animation.samplers[channel.sampler].output] = (
-                users.get(animation.samplers[channel.sampler].output, 0) + 1
-            )
-    for animation in gltf.animations:
+            key = (a, channel.sampler)
+            channels_of[key] = channels_of.get(key, 0) + 1
+            samplers_of.setdefault(animation.samplers[channel.sampler].output, set()).add(key)
+    original = {}
+    for a, animation in enumerate(gltf.animations):
         for channel in animation.channels:
             n = channel.target.node
             if channel.target.path != "translation" or n not in new_translation:
@@ -364,11 +368,13 @@ def _write_skeleton(document, mesh, rig: _Rig, moved: dict[int, np.ndarray], rat
             if n in roots:
                 scale = ratio
             else:
-                scale = (
-                    np.linalg.norm(new) / np.linalg.norm(old) if np.linalg.norm(old) > 0 else 1.0
-                )
+                length = np.linalg.norm(old)
+                scale = np.linalg.norm(new) / length if length > 0 else 1.0
             sampler = animation.samplers[channel.sampler]
-            values = document.read(sampler.output)
+            output = sampler.output
+            if output not in original:
+                original[output] = document.read(output)
+            values = original[output].copy()
             if sampler.interpolation == "CUBICSPLINE":
                 keyed = values.reshape(-1, 3, 3)
                 keyed[:, 1] = new + scale * (keyed[:, 1] - old)
@@ -377,10 +383,16 @@ def _write_skeleton(document, mesh, rig: _Rig, moved: dict[int, np.ndarray], rat
                 values = keyed.reshape(-1, 3)
             else:
                 values = new + scale * (values - old)
-            if users[sampler.output] > 1:
-                sampler.output = document.add_accessor_like(sampler.output, values)
+            if channels_of[(a, channel.sampler)] == 1 and len(samplers_of[output]) == 1:
+                document.write(output, values)
             else:
-                document.write(sampler.output, values)
+                copy = pygltflib.AnimationSampler(
+                    input=sampler.input,
+                    output=document.add_accessor_like(output, values),
+                    interpolation=sampler.interpolation,
+                )
+                animation.samplers.append(copy)
+                channel.sampler = len(animation.samplers) - 1
 
 
 def _write_mesh(document: gl.Document, mesh: gl.SkinnedMesh, sd: np.ndarray) -> None:
