@@ -580,3 +580,10 @@ def test_shared_translation_samplers_get_their_own(assets: Path, tmp_path: Path)
         )
         got = after.read(after.gltf.animations[0].samplers[channel.sampler].output)
         np.testing.assert_allclose(got, new + scale * (keys - old), atol=1e-6)
+
+
+def test_the_static_api_points_to_the_rig_path(assets: Path, tmp_path: Path) -> None:
+    with pytest.raises(
+        sdstylize.MeshIOError, match=r"is a rigged character: sdstylize.rig.convert"
+    ):
+        sdstylize.stylize(_path(assets, "vrm1"), tmp_path / "hero.ply")

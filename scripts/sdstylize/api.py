@@ -371,6 +371,14 @@ def stylize(
     """
     start = time.perf_counter()
     chosen = (parameters or Parameters()).with_values(**params)
+    if not isinstance(source, pymeshlab.Mesh):
+        from . import rig  # glTF reading only when asked for
+
+        if rig.is_rigged(source):
+            raise meshio.MeshIOError(
+                f"{source} is a rigged character: sdstylize.rig.convert({str(source)!r}, OUT) "
+                "converts it with its rig and animations (OUT .glb, .gltf or .vrm)"
+            )
     if out is not None:
         meshio.check_writable_suffix(out)
         if not isinstance(source, pymeshlab.Mesh) and meshio.same_file(source, out):
