@@ -11,6 +11,11 @@ packages=(
   xvfb xdotool openbox imagemagick x11-utils libosmesa6 libxrender1
 )
 
+# node and npm run the glTF validator (scripts/setup/gltf_validator.sh): Debian's, unless the
+# machine has them already (NodeSource's nodejs bundles npm, and conflicts with Debian's npm).
+command -v node >/dev/null || packages+=(nodejs)
+command -v npm >/dev/null || packages+=(npm)
+
 missing=()
 for p in "${packages[@]}"; do
   status=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)

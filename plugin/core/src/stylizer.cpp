@@ -49,6 +49,36 @@ std::string count_text(int count, const char* what) {
 
 }  // namespace
 
+WeightMatrix normalized_bone_weights(const WeightMatrix& weights, int vertex_count,
+                                     const SkeletonTemplate& layout) {
+  if (weights.rows() != vertex_count || weights.cols() != layout.bone_count())
+    throw Error("the bone weights are " + std::to_string(weights.rows()) + " x " +
+                std::to_string(weights.cols()) + ", not one row per vertex (" +
+                std::to_string(vertex_count) + ") and one column per " + layout.name + " bone (" +
+                std::to_string(layout.bone_count()) + ")");
+  WeightMatrix out = weights;
+  out.makeCompressed();
+  for (int i = 0; i < vertex_count; ++i) {
+    double sum = 0;
+    for (WeightMatrix::InnerIterator it(out, i); it; ++it) {
+      if (!(std::isfinite(it.value()) && it.value() >= 0.0)) {
+        std::ostringstream s;
+        s << "the bone weight of vertex " << i << " on bone \"" << layout.bones[it.col()].name
+          << "\" is " << it.value() << ": bone weights must be finite and >= 0";
+        throw Error(s.str());
+      }
+      sum += it.value();
+    }
+    if (!(sum > 0))
+      throw Error("vertex " + std::to_string(i) +
+                  " has no bone weight (all its weights are 0): give every vertex a weight on "
+                  "some bone");
+    for (WeightMatrix::InnerIterator it(out, i); it; ++it) it.valueRef() /= sum;
+  }
+  out.prune(0.0);
+  return out;
+}
+
 void check_term_weights(const TermWeights& w) {
   check_weight("w_proportion", w.proportion);
   check_weight("w_head_sphere", w.head_sphere);
@@ -98,7 +128,8 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
         A_ = two_ring_pattern(star.get());
         solver_.analyze(A_);
       });
-    bvh_build = std::async(std::launch::async, [&] { return TriangleBVH(V, F); });
+    if (setup_.bone_weights.rows() == 0)
+      bvh_build = std::async(std::launch::async, [&] { return TriangleBVH(V, F); });
   }
   diagnosis_ = diagnose_mesh(V, F);
   slivers_.resize(F.rows());
@@ -131,16 +162,24 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
     warnings_.push_back(count_text(d.unreferenced_vertex_count, "unreferenced vertices") +
                         " follow their nearest bone");
 
-  const TriangleBVH bvh = bvh_build.get();
-  // A coarse mesh's weights are those of a finer sampling of its surface.
-  const bool coarse = n < kWeightVertices;
+  // Given weights skip the bone heat, and with it the visibility that only the heat needs:
+  // only unreferenced vertices are then detached by it. A coarse mesh's heat weights are those
+  // of a finer sampling of its surface.
+  const bool given_weights = setup_.bone_weights.rows() > 0;
+  const bool coarse = !given_weights && n < kWeightVertices;
+  WeightMatrix weights;
   BoneVisibility visibility;
   BoneHeat heat;
-  if (coarse)
+  if (given_weights) {
+    weights = normalized_bone_weights(setup_.bone_weights, n, *setup_.skeleton.layout);
+    visibility.detached.assign(n, 0);
+    for (int i = 0; i < n; ++i) visibility.detached[i] = diagnosis_.vertex_component[i] < 0;
+  } else if (coarse) {
     heat = surface_bone_heat_weights(V, F, setup_.skeleton);
-  else
-    visibility = bone_visibility(V, F, setup_.skeleton, bvh);
-  const std::vector<char>& sees_no_bone = coarse ? heat.detached : visibility.detached;
+    visibility.detached = heat.detached;
+  } else {
+    visibility = bone_visibility(V, F, setup_.skeleton, bvh_build.get());
+  }
   // Detached parts follow their bones: components that see no bone, and small separate parts
   // (eyes, teeth: under kSmallPart of the area). No sphere, capsule or smoothing term reshapes
   // them sensibly: the head sphere would flatten an eyeball onto the skull, smoothing shrink it.
@@ -158,7 +197,7 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
     const int c = diagnosis_.vertex_component[i];
     const bool small =
         c >= 0 && diagnosis_.component_count > 1 && part_area[c] < kSmallPart * part_area.sum();
-    detached[i] = detached[i] || sees_no_bone[i] || small;
+    detached[i] = detached[i] || visibility.detached[i] || small;
     if (detached[i]) setup_.smoothing_weight[i] = 0;
   }
   const TermWeights& w = setup_.weights;
@@ -167,14 +206,17 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   smooth_ = w.smooth * scale * setup_.smoothing_weight;
   one_ring_analysis.get();
 
-  if (!coarse) heat = bone_heat_weights(V, F, star.get(), visibility, one_ring);
-  measure_levels_ = heat.subdivision_levels;
-  fine_dominant_ = std::move(heat.fine_dominant);
-  hidden_count_ = heat.hidden_vertices;
-  if (heat.hidden_vertices > 0)
-    warnings_.push_back(count_text(heat.hidden_vertices, "vertices") +
-                        " see no bone; their weights come from their neighbours");
-  rig_ = bind_rig(V, setup_.skeleton, std::move(heat.weights), setup_.head_radius);
+  if (!given_weights) {
+    if (!coarse) heat = bone_heat_weights(V, F, star.get(), visibility, one_ring);
+    measure_levels_ = heat.subdivision_levels;
+    fine_dominant_ = std::move(heat.fine_dominant);
+    hidden_count_ = heat.hidden_vertices;
+    if (heat.hidden_vertices > 0)
+      warnings_.push_back(count_text(heat.hidden_vertices, "vertices") +
+                          " see no bone; their weights come from their neighbours");
+    weights = std::move(heat.weights);
+  }
+  rig_ = bind_rig(V, setup_.skeleton, std::move(weights), setup_.head_radius);
   for (int i = 0; i < n; ++i)
     if (detached[i]) rig_.head_vertices[i] = rig_.limb_vertices[i] = 0;
   marks_ = marked_bones(rig_, setup_.marked);
