@@ -65,7 +65,16 @@ def cases() -> list[tuple[str, Path, Path | None]]:
 
 # One run, in a child process: filter, re-solve, folds at 1.5; JSON on stdout.
 CHILD = """
-import json, resource, sys, time, pymeshlab, sdstylize
+import json, sys, time, pymeshlab, sdstylize
+
+
+def peak_gb():
+    # VmHWM is this process's own peak: getrusage's ru_maxrss keeps the parent's across exec.
+    with open("/proc/self/status") as status:
+        kb = next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
+    return kb / 1e6
+
+
 sdstylize.load()
 mesh, skeleton, template = sys.argv[1:4]
 ms = pymeshlab.MeshSet()
@@ -91,7 +100,7 @@ print(json.dumps({
     )},
     "resolve": sorted(resolves)[2], "reused": again["reused_factorization"],
     "inverted_default": first["inverted_faces"], "inverted_1_5": extreme["inverted_faces"],
-    "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
+    "peak_rss_gb": peak_gb(),
 }))
 """
 
