@@ -293,12 +293,10 @@ def test_identity_round_trip(tmp_path: Path) -> None:
 def test_posing_by_linear_blend_skinning(
     assets: Path, converted: dict[str, Path], name: str
 ) -> None:
-    folds = check_posing(_path(assets, name), converted[name])
-    rest, _, walk = folds["walk"]
-    assert walk <= rest  # no more folded faces than the SD rest pose
-    # The raised arm folds a few faces of the SD armpit, where the input folds none (README).
-    _, source, wave = folds["wave"]
-    assert wave <= source + 0.002 * len(rc.faces(converted[name]))
+    # Posed, no face folds beyond the SD rest pose's own folds (none): the walk, and the wave
+    # with its arm raised 60 degrees.
+    for animation, (rest, _, posed) in check_posing(_path(assets, name), converted[name]).items():
+        assert rest == 0 and posed == 0, animation
 
 
 def check_posing(
@@ -307,7 +305,11 @@ def check_posing(
     """At 20 frames of each animation, checks that no vertex gets farther from its bones than
     in the SD rest pose by more than 2% of the SD height (what blended joints bulge under linear
     blend skinning: the inputs reach 1.3% of theirs) and that a walk's feet are lowest at the
-    same frames; returns the folded faces per animation: (SD rest pose, input's most, SD's)."""
+    same frames; returns the folded faces per animation: (SD rest pose, input's most, SD's
+    most). The SD rest pose's folds are against the input; a posed character's against its own
+    rest pose (each face's rest normal carried by its dominant joint's rotation): the faces
+    posing folds. (Against the input's rest normals instead, a face the stylization turned by
+    60 to 90 degrees, as the SD armpit's are, counts as folded once the arm rises a little.)"""
     source = gl.Document.load(source_path)
     output = gl.Document.load(output_path)
     ms, mo = gl.skinned_mesh(source), gl.skinned_mesh(output)
@@ -327,7 +329,8 @@ def check_posing(
                 posed, joints = gl.pose(document, mesh, animation, t)
                 d = rc.bone_distance(posed, mesh, *rc.bone_segments(document, mesh, joints))
                 worst = max(worst, float(((d - rest) / height).max()))
-                most = max(most, rc.folded_faces(document, mesh, posed, ms.vertices, animation, t))
+                folded = rc.folded_faces(document, mesh, posed, mesh.vertices, animation, t)
+                most = max(most, folded)
                 for side, owned in feet.items():
                     heights[side].append(posed[owned, 1].min() / height)
             stretch[label], folds[label] = worst, most
@@ -417,9 +420,10 @@ def test_the_makehuman_body_with_its_rig(tmp_path: Path) -> None:
     assert report.template_joints["neck"] == "neck01"
     assert report.filter["inverted_faces"] == 0
     assert errors(source) == [] and errors(out) == []
-    # Our made-up weights fold the input's crotch in the walk (6 faces); the SD a few more.
+    # Our made-up weights fold the input's crotch in the walk (6 faces): the SD's as much, but
+    # for a face or two of its 24,000.
     for name, (rest, folded, sd) in check_posing(source, out).items():
-        assert sd <= rest + folded + 0.002 * len(rc.faces(out)), name
+        assert sd <= folded + 0.0002 * len(rc.faces(out)), (name, rest, folded, sd)
 
 
 def test_seams_move_as_one_surface(hero: procedural.Character, tmp_path: Path) -> None:
@@ -506,8 +510,8 @@ def test_a_real_rigged_gltf_from_debian(tmp_path: Path) -> None:
     rest_out, _ = gl.pose(after, ma, None, 0.0)
     up = np.array([0.0, 1.0, 0.0])
     assert (rest_out @ up).min() == pytest.approx((rest_in @ up).min(), abs=1e-5)
-    folds = check_posing(source, out, bulge=0.05)
-    assert all(sd <= rest + folded + 2 for rest, folded, sd in folds.values())
+    for name, (rest, folded, sd) in check_posing(source, out, bulge=0.05).items():
+        assert sd <= folded, (name, rest, folded, sd)
 
 
 def test_a_mapping_file_maps_the_real_figure(tmp_path: Path) -> None:
@@ -530,8 +534,8 @@ def test_a_mapping_file_maps_the_real_figure(tmp_path: Path) -> None:
     assert report.convention == "mapping file" and report.swapped == []
     assert report.template_joints["l_knee"] == "node8"
     assert errors(out) == []
-    folds = check_posing(source, out, bulge=0.05)
-    assert all(sd <= rest + folded + 2 for rest, folded, sd in folds.values())
+    for name, (rest, folded, sd) in check_posing(source, out, bulge=0.05).items():
+        assert sd <= folded, (name, rest, folded, sd)
 
 
 def test_every_primitive_of_the_skinned_mesh(hero: procedural.Character, tmp_path: Path) -> None:
