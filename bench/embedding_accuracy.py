@@ -33,7 +33,7 @@ SAMPLES = REPO / "build" / "samples"
 CASES_DIR = REPO / "build" / "embedding_cases"
 sys.path.insert(0, str(REPO / "scripts"))
 
-from sdstylize import procedural  # noqa: E402
+from sdstylize import geometry, procedural  # noqa: E402
 
 # Pass limits of the issue: mean and largest joint error, in % of the character's height.
 MEAN_LIMIT = 3.0
@@ -86,17 +86,6 @@ def procedural_case(name: str) -> Case:
     )
 
 
-def load_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    vertices, faces = [], []
-    for line in path.read_text().splitlines():
-        if line.startswith("v "):
-            vertices.append([float(x) for x in line.split()[1:4]])
-        elif line.startswith("f "):
-            corners = [int(c.split("/")[0]) - 1 for c in line.split()[1:]]
-            faces += [[corners[0], corners[i], corners[i + 1]] for i in range(1, len(corners) - 1)]
-    return np.array(vertices), np.array(faces)
-
-
 def _slab_centre(vertices: np.ndarray, height: float, mask: np.ndarray, axis: int) -> float:
     """Middle of the extent along `axis` of the vertices in `mask` within 6 mm of `height`."""
     near = mask & (np.abs(vertices[:, 1] - height) < 0.006)
@@ -129,7 +118,7 @@ def anny_truth(obj: Path, rig: Path) -> dict[str, np.ndarray]:
       and the joint the centre of the foot's slice 1.5 cm behind it (the end cap's centre, like
       the procedural characters' toes).
     """
-    vertices, _ = load_obj(obj)
+    vertices, _ = geometry.read_obj(obj)
     bones = json.loads(rig.read_text())
 
     def point(bone: str, end: str) -> np.ndarray:
@@ -175,7 +164,7 @@ def anny_truth(obj: Path, rig: Path) -> dict[str, np.ndarray]:
 
 def anny_case() -> Case:
     obj, rig = SAMPLES / "anny" / "notoes.obj", SAMPLES / "anny" / "rig.default.json"
-    vertices, _ = load_obj(obj)
+    vertices, _ = geometry.read_obj(obj)
     height = float(vertices[:, 1].max() - vertices[:, 1].min())
     return Case("anny", obj, "biped", anny_truth(obj, rig), height)
 

@@ -150,15 +150,31 @@ TEST(Stylizer, RefusesBadBoneWeights) {
   refused(WeightMatrix(n, bones + 1), "one column per biped bone");
 }
 
+namespace {
+
+/// Two meshes as one, `part`'s vertices after `body`'s.
+struct Joined {
+  Vertices V;
+  Faces F;
+};
+Joined joined(const test::Mesh& body, const test::Mesh& part) {
+  Vertices V(body.V.rows() + part.V.rows(), 3);
+  V << body.V, part.V;
+  Faces F(body.F.rows() + part.F.rows(), 3);
+  F << body.F, part.F.array() + static_cast<int>(body.V.rows());
+  return {V, F};
+}
+
+}  // namespace
+
 TEST(AttachedParts, FollowTheAffineDeformationOfTheBodyUnderThem) {
   // A ball (the body) and a small ball touching it (an eye): under any affine map of the body
   // the eye moves with exactly that map.
   const test::Mesh body = test::icosphere(2, 1.0);
   const test::Mesh eye = test::icosphere(1, 0.2, Eigen::Vector3d(0, 0, 1.15));
-  Vertices V(body.V.rows() + eye.V.rows(), 3);
-  V << body.V, eye.V;
-  Faces F(body.F.rows() + eye.F.rows(), 3);
-  F << body.F, eye.F.array() + static_cast<int>(body.V.rows());
+  const Joined mesh = joined(body, eye);
+  const Vertices& V = mesh.V;
+  const Faces& F = mesh.F;
   int count = 0;
   const Eigen::VectorXi component = vertex_components(static_cast<int>(V.rows()), F, &count);
   ASSERT_EQ(count, 2);
@@ -199,10 +215,9 @@ TEST(AttachedParts, ARiderOfAnySizeRidesWithoutTurningAFace) {
   // with the nearest similarity instead, and no face of it turns its back on its input side.
   const test::Mesh body = test::icosphere(2, 1.0);
   const test::Mesh rider = test::icosphere(2, 0.9, Eigen::Vector3d(0, 0, 1.85));
-  Vertices V(body.V.rows() + rider.V.rows(), 3);
-  V << body.V, rider.V;
-  Faces F(body.F.rows() + rider.F.rows(), 3);
-  F << body.F, rider.F.array() + static_cast<int>(body.V.rows());
+  const Joined mesh = joined(body, rider);
+  const Vertices& V = mesh.V;
+  const Faces& F = mesh.F;
   int count = 0;
   const Eigen::VectorXi component = vertex_components(static_cast<int>(V.rows()), F, &count);
   Skeleton elsewhere = test::biped_skeleton();

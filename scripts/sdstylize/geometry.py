@@ -6,9 +6,25 @@ C++ with a uniform grid, exactly and about ten times faster than numpy could.)
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
+
+
+def read_obj(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """An OBJ's positions and its faces fanned into triangles, in the file's own vertex order
+    (pymeshlab's reader may reorder or weld; the MakeHuman topology must keep anny's order)."""
+    vertices, faces = [], []
+    for line in Path(path).read_text().splitlines():
+        if line.startswith("v "):
+            vertices.append([float(x) for x in line.split()[1:4]])
+        elif line.startswith("f "):
+            corners = [int(c.split("/")[0]) - 1 for c in line.split()[1:]]
+            faces += [[corners[0], corners[i], corners[i + 1]] for i in range(1, len(corners) - 1)]
+    return np.array(vertices, dtype=np.float64), np.array(faces, dtype=np.int64)
 
 
 def closest_points_on_triangles(

@@ -126,7 +126,7 @@ def _rig(document: gl.Document, mesh: gl.SkinnedMesh, mapping_file) -> _Rig:
     # every joint when the rest pose is the bind pose (up to the skeleton's own placement: a
     # root node turning a Z-up rig upright, say).
     to_world = world[mesh.joints] @ np.linalg.inv(mesh.bind)
-    root = min(range(len(mesh.joints)), key=lambda c: _depth(parent, mesh.joints[c]))
+    root = min(range(len(mesh.joints)), key=lambda c: rigmap.node_depth(parent, mesh.joints[c]))
     space = to_world[root]
     from_world = np.linalg.inv(space)
     position = {n: (from_world @ world[n])[:3, 3].copy() for n in nodes}
@@ -321,7 +321,7 @@ def _write_skeleton(document, mesh, rig: _Rig, moved: dict[int, np.ndarray], rat
     column = {n: c for c, n in enumerate(mesh.joints)}
     new_world = {}
     from_world = np.linalg.inv(rig.space)
-    for n in sorted(rig.nodes, key=lambda n: _depth(parent, n)):
+    for n in sorted(rig.nodes, key=lambda n: rigmap.node_depth(parent, n)):
         base = mesh.bind[column[n]] if n in column else from_world @ world[n]
         new_world[n] = base.copy()
         new_world[n][:3, 3] = moved[n]
@@ -451,14 +451,6 @@ def _normalize_skin_weights(document: gl.Document, mesh: gl.SkinnedMesh) -> int:
                 document.write(a, b)
             fixed += int(bad.sum())
     return fixed
-
-
-def _depth(parent: list[int], node: int) -> int:
-    d = 0
-    while parent[node] >= 0:
-        node = parent[node]
-        d += 1
-    return d
 
 
 def skeleton_from_rig(

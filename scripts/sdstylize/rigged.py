@@ -22,7 +22,7 @@ import numpy as np
 import pygltflib
 from PIL import Image
 
-from . import procedural
+from . import geometry, procedural
 
 Convention = Literal["mixamo", "vrm0", "vrm1", "rigify", "makehuman", "unity", "numbered"]
 
@@ -465,7 +465,7 @@ def makehuman(obj: str | Path, rig: str | Path, path: str | Path) -> Path:
     weights are this module's (the nearest bones, blended); the face's and the eyes' bones are
     joints without weights.
     """
-    vertices, faces = _read_obj(Path(obj))
+    vertices, faces = geometry.read_obj(obj)
     bones = json.loads(Path(rig).read_text())
     order: list[str] = []
 
@@ -509,17 +509,6 @@ def makehuman(obj: str | Path, rig: str | Path, path: str | Path) -> Path:
         path, vertices, faces, order, parents, positions, [index[n] for n in skinned], weights,
         animations,
     )  # fmt: skip
-
-
-def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    vertices, faces = [], []
-    for line in path.read_text().splitlines():
-        if line.startswith("v "):
-            vertices.append([float(x) for x in line.split()[1:4]])
-        elif line.startswith("f "):
-            corners = [int(c.split("/")[0]) - 1 for c in line.split()[1:]]
-            faces += [[corners[0], corners[i], corners[i + 1]] for i in range(1, len(corners) - 1)]
-    return np.array(vertices), np.array(faces, dtype=np.int64)
 
 
 def hero(target_vertices: int = 3000) -> procedural.Character:

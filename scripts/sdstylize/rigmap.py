@@ -432,7 +432,7 @@ def template_skeleton(
     by_node = {node: bone for bone, node in b.items()}
     spine_t = (joints["spine"] - joints["pelvis"]).dot(torso) / torso.dot(torso)
     node_bone: dict[int, str] = {}
-    order = sorted(nodes, key=lambda n: _depth(parent, n))
+    order = sorted(nodes, key=lambda n: node_depth(parent, n))
     for node in order:
         if node in by_node:
             bone = _template_bone(by_node[node], swap)
@@ -499,7 +499,8 @@ def _owned(influences: np.ndarray, nodes: list[int], members: list[int]) -> np.n
     return np.flatnonzero(mine > 0.5 * influences.sum(axis=1))
 
 
-def _depth(parent: list[int], node: int) -> int:
+def node_depth(parent: list[int], node: int) -> int:
+    """How many ancestors a node has, `parent` giving each node's parent (-1 at a root)."""
     d = 0
     while parent[node] >= 0:
         node = parent[node]

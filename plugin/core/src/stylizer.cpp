@@ -378,26 +378,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
     }
     // Grow a region around the folds, two rings farther each round (on a dense mesh the
     // smoothing spans more rings), and cut (or stiffen) the smoothing there by 4x.
-    std::vector<char> grown(n, 0);
-    std::vector<int> frontier, all;
-    for (int f : faces)
-      for (int c = 0; c < 3; ++c)
-        if (!grown[F(f, c)]) {
-          grown[F(f, c)] = 1;
-          frontier.push_back(F(f, c));
-        }
-    all = frontier;
-    for (int ring = 0; ring < 2 * (step + 1); ++ring) {
-      std::vector<int> next;
-      for (int i : frontier)
-        for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
-          if (!grown[it.row()]) {
-            grown[it.row()] = 1;
-            next.push_back(static_cast<int>(it.row()));
-          }
-      all.insert(all.end(), next.begin(), next.end());
-      frontier.swap(next);
-    }
+    const std::vector<int> all = fold_region(faces, 2 * (step + 1));
     for (int i : all) {
       if (stiffen)
         cut[i] = -data_[i] * std::pow(4.0, step);
@@ -456,7 +437,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   for (int round = 0; coarse && round < kRounds && fewest > 0; ++round) {
     X = best;
     faces = inverted();
-    std::vector<int> region = flattened_region(faces, round + 1);
+    std::vector<int> region = fold_region(faces, round + 1);
     if (flatten(region, X)) {
       faces = inverted();
       if (static_cast<int>(faces.size()) < fewest) {
@@ -527,7 +508,7 @@ int Stylizer::untangle(Eigen::MatrixXd& X) const {
   return count;
 }
 
-std::vector<int> Stylizer::flattened_region(const std::vector<int>& faces, int rings) const {
+std::vector<int> Stylizer::fold_region(const std::vector<int>& faces, int rings) const {
   const Faces& F = setup_.F;
   std::vector<char> in(setup_.V.rows(), 0);
   std::vector<int> region, frontier;

@@ -135,7 +135,7 @@ class Stylizer {
   /// where that leaves fewer folded faces around it. Returns the folded faces left.
   int untangle(Eigen::MatrixXd& X) const;
   /// The vertices of `faces` and `rings` rings of neighbours around them.
-  std::vector<int> flattened_region(const std::vector<int>& faces, int rings) const;
+  std::vector<int> fold_region(const std::vector<int>& faces, int rings) const;
   /// Moves the region's vertices to the membrane spanned by the vertices around it: each at its
   /// neighbours' mean (uniform weights, Tutte). False, X unchanged, when it has no boundary.
   bool flatten(const std::vector<int>& region, Eigen::MatrixXd& X) const;
