@@ -670,6 +670,8 @@ def target_skeleton(
     k = target / lengths
     # Across at most twice as much as along (R_j <= 2 k_j): bent parts fold otherwise.
     r = np.where(skeleton.labels == "H", 1.0, np.minimum(target_width / width, 2.0 * k))
+    # Stubby limbs: never thinner for their length than the input's (R_j >= k_j).
+    r = np.where(skeleton.limb, np.maximum(r, np.minimum(1.0, k)), r)
     return TargetSkeleton(skeleton.with_joints(skeleton.pose(k)), k, r, width, target_width)
 
 
@@ -677,7 +679,7 @@ def grounded_sd_head(
     vertices: Array, skeleton: Skeleton, dominant: IntArray, width: float, params: Parameters
 ) -> float:
     """A quadruped's head 0: the lowest rho_H from the SD head to the input's own (on a grid of
-    65) at which the head, moved with its joint, clears the lowest paw's ground by a fifth of
+    65) at which the head, moved with its joint, clears the lowest paw's ground by 0.3 of
     its height, or half the input's clearance when that is less."""
     plain = sd_head(skeleton)
     s = chain_sums(skeleton)
@@ -688,7 +690,7 @@ def grounded_sd_head(
     if skeleton.template != "quadruped" or len(head) == 0 or not own > plain:
         return plain
     ground = heights.min()
-    wanted = min(0.2 * (head.max() - head.min()), 0.5 * (head.min() - ground))
+    wanted = min(0.3 * (head.max() - head.min()), 0.5 * (head.min() - ground))
     if not wanted > 0:
         return plain
     paws = [

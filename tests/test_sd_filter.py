@@ -119,6 +119,34 @@ def test_lower_body_width_gives_a_narrower_body():
     assert all(np.diff(reported) < 0), reported
 
 
+def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    t = np.clip((points - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * (b - a)), axis=1)
+
+
+@pytest.mark.parametrize("delta", [0.8, 0.3])
+def test_legs_never_get_thinner_for_their_length(delta):
+    """Stubby limbs (R_j >= k_j): narrowing the body to 0.3 head lengths (R far below the legs'
+    length scale) leaves each leg at least as thick for its length as in the input."""
+    dog = procedural("quadruped")
+    joints = dog.joints
+    before = arrays(dog)[0]
+    _, report, after = stylize(dog, body_width_proportion=delta)
+    for parent, child in [("l_elbow", "l_wrist"), ("l_knee", "l_ankle")]:
+        a, b = joints[parent], joints[child]
+        a2, b2 = report[f"target_joint_{parent}"], report[f"target_joint_{child}"]
+        # The leg's middle: the vertices within 1.5 input radii of the bone's middle third.
+        t = (before - a) @ (b - a) / ((b - a) @ (b - a))
+        radius = _segment_distance(before, a, b)
+        middle = (t > 1 / 3) & (t < 2 / 3)
+        leg = middle & (
+            radius < 1.5 * np.median(radius[middle & (radius < 0.5 * np.linalg.norm(b - a))])
+        )
+        thick_in = np.median(radius[leg]) / np.linalg.norm(b - a)
+        thick_out = np.median(_segment_distance(after[leg], a2, b2)) / np.linalg.norm(b2 - a2)
+        assert thick_out >= 0.9 * thick_in, (parent, thick_in, thick_out)
+
+
 def test_head_sphere_weight_makes_the_head_rounder():
     armadillo = cgal("armadillo")
     joints = armadillo.joints

@@ -122,10 +122,15 @@ TEST(TargetSkeleton, MeetsEquationOneExactly) {
           if (tl.bones[j].mirror >= 0) {
             EXPECT_NEAR(t.skeleton.length(j), t.skeleton.length(tl.bones[j].mirror), 1e-12);
           }
-          // R_j = delta_WB L_H / W, at most kMaxWidthToLength times the bone's own k_j.
-          const double across =
-              std::min(p.body_width / width, kMaxWidthToLength * t.length_scale[j]);
-          EXPECT_DOUBLE_EQ(t.width_scale[j], j == tl.head_bone ? 1.0 : across);
+          // R_j = delta_WB L_H / W, at most kMaxWidthToLength times the bone's own k_j, and a
+          // limb's at least min(1, k_j): stubby limbs.
+          const double k = t.length_scale[j];
+          const BoneLabel label = tl.bones[j].label;
+          const bool limb = label == BoneLabel::Hand || label == BoneLabel::Feet;
+          const double across = std::min(p.body_width / width, kMaxWidthToLength * k);
+          EXPECT_DOUBLE_EQ(t.width_scale[j], j == tl.head_bone ? 1.0
+                                             : limb            ? std::max(across, std::min(1.0, k))
+                                                               : across);
         }
         EXPECT_EQ(t.skeleton.joints.row(0), s.joints.row(0));  // the root stays
       }
@@ -224,7 +229,7 @@ TEST(TargetSkeleton, AQuadrupedsSdHeadStaysOffTheGround) {
   const Skeleton high = quadruped_skeleton({0, 0.5, 0});
   const double plain = sd_head_proportion(skeleton_proportions(high, 0.2).head());
   EXPECT_DOUBLE_EQ(grounded_sd_head_proportion(high, p, 0.2, head_box(high), head, up), plain);
-  // Hung low, shorter legs would sink it: the legs keep the length that leaves a fifth of
+  // Hung low, shorter legs would sink it: the legs keep the length that leaves 0.3 of
   // the head's height (or half its input clearance) under it, and the trunk still shrinks as
   // the plain SD head asks.
   const Skeleton low = quadruped_skeleton({0, -0.35, 0});
@@ -233,8 +238,8 @@ TEST(TargetSkeleton, AQuadrupedsSdHeadStaysOffTheGround) {
   const double rho = grounded_sd_head_proportion(low, p, 0.2, V, head, up);
   const double sd = sd_head_proportion(in);
   const double low_point = V.topRows(8).col(1).minCoeff();
-  const double wanted =
-      std::min(0.2 * (V.topRows(8).col(1).maxCoeff() - low_point), 0.5 * low_point);
+  const double wanted = std::min(
+      kQuadrupedHeadClearance * (V.topRows(8).col(1).maxCoeff() - low_point), 0.5 * low_point);
   ASSERT_GT(rho, sd + 0.05);
   ASSERT_LT(rho, in);
   auto clearance = [&](double r) {

@@ -110,8 +110,13 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
     const double target_length =
         j == t.head_bone ? s.length(j) : group_scale * symmetric_length(s, j);
     out.length_scale[j] = target_length / s.length(j);
+    const double k = out.length_scale[j];
+    const bool limb = t.bones[j].label == BoneLabel::Hand || t.bones[j].label == BoneLabel::Feet;
+    // Stubby limbs: never thinner for their length than the input's (R_j >= k_j).
     out.width_scale[j] =
-        j == t.head_bone ? 1.0 : std::min(width_scale, kMaxWidthToLength * out.length_scale[j]);
+        j == t.head_bone ? 1.0
+        : limb           ? std::max(std::min(width_scale, kMaxWidthToLength * k), std::min(1.0, k))
+                         : std::min(width_scale, kMaxWidthToLength * k);
     const BoneSpec& bone = t.bones[j];
     out.skeleton.joints.row(bone.to) =
         out.skeleton.joints.row(bone.from) +
@@ -136,7 +141,7 @@ double grounded_sd_head_proportion(const Skeleton& s, const Proportions& p, doub
     head_low = std::min(head_low, V.row(i).dot(up));
     head_high = std::max(head_high, V.row(i).dot(up));
   }
-  // Clear of the ground by a fifth of the head's height, or by half the input's clearance
+  // Clear of the ground by 0.3 of the head's height, or by half the input's clearance
   // where the input's head hangs lower.
   const double wanted =
       std::min(kQuadrupedHeadClearance * (head_high - head_low), 0.5 * (head_low - ground));

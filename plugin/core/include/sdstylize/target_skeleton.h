@@ -73,6 +73,11 @@ struct TargetSkeleton {
 /// for its width and folds over itself (the elephant's knees and elbows at its SD head, the
 /// camel's at rho_H 1.5: 597 folded faces, 67 with the cap).
 ///
+/// A limb (hand and feet bones) never becomes thinner for its length than the input's:
+/// R_j >= min(1, k_j), stubby limbs. A quadruped's body is narrowed to delta_WB head lengths
+/// (a rhino's R is 0.32) while its legs keep most of their length to hold the head off the
+/// ground (k 0.6 to 0.8): with R alone its legs became sticks under a big head.
+///
 /// `sd_head`, when positive, is the rho_H that head 0 stands for (grounded_sd_head_proportion);
 /// otherwise head 0 stands for sd_head_proportion.
 TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width,
@@ -86,13 +91,14 @@ double shoulder_width(const Skeleton& s);
 /// The SD head of head_proportion 0 for a quadruped, whose head hangs in front of its legs
 /// rather than sitting on top of them: the lowest rho_H from sd_head_proportion up to the
 /// input's own at which the head's lowest vertex stays above the ground (the lowest paw) by
-/// kQuadrupedHeadClearance of the head's height, or by half the input's clearance if that is
+/// kQuadrupedHeadClearance of the head's height (0.2 let a boar's head span the whole
+/// height once the skull kept its size), or by half the input's clearance if that is
 /// less. At the plain SD head a pig's, a rhino's or a fox's shrunken legs sink the head into
 /// the ground. The head moves with its joint (its bone keeps its length and width).
 /// `head_vertices` are those bound mostly to the head bone; `up` points up. target_skeleton
 /// then lengthens the height chain (legs and neck) only: the trunk shrinks as the plain SD
 /// head asks, so the head still grows against the body.
-constexpr double kQuadrupedHeadClearance = 0.2;
+constexpr double kQuadrupedHeadClearance = 0.3;
 double grounded_sd_head_proportion(const Skeleton& s, const Proportions& p, double body_width,
                                    const Vertices& V, const std::vector<int>& head_vertices,
                                    const Eigen::Vector3d& up);
