@@ -10,6 +10,7 @@ import numpy as np
 import pymeshlab
 import pytest
 from sdfilter import Character, apply, arrays, cgal, mesh_set, procedural
+from test_parts import tube
 
 AXES = ["auto", "+X", "-X", "+Y", "-Y", "+Z", "-Z"]
 TEMPLATES = ["auto", "biped", "quadruped"]
@@ -109,6 +110,28 @@ def test_several_parts_holes_and_non_manifold_edges(tmp_path):
     errors = joint_errors(found, hero.joints, height)
     assert errors.mean() <= 0.03
     assert errors.max() <= 0.08
+
+
+@pytest.mark.parametrize("arms", ["A", "down", "T"])
+def test_a_staff_held_in_the_hand_is_left_out_of_the_fit(arms, tmp_path):
+    """A separate staff through the right hand, from near the ground to above the shoulder, is a
+    false limb: the fit of the whole figure costs 1.3 to 1.7 (refused), the fit without it
+    (a prop) is the biped's."""
+    hero = procedural(f"humanoid_{arms}")
+    vertices, faces = arrays(hero)
+    height = np.ptp(vertices[:, 1])
+    hand = hero.joints["r_hand"]
+    staff, staff_faces = tube(hand, 0.03, 1.6)
+    report, found = embedded(
+        custom(np.vstack([vertices, staff]), np.vstack([faces, staff_faces + len(vertices)])),
+        tmp_path,
+    )
+    assert report["skeleton_template"] == 1
+    assert AXES[report["up_axis"]] == "+Y"
+    assert report["embedding_cost"] < 0.3
+    errors = joint_errors(found, hero.joints, height)
+    assert errors.mean() <= 0.03, errors.mean()
+    assert errors.max() <= 0.08, errors.max()
 
 
 def picked_points(path, points: dict[str, np.ndarray]) -> None:

@@ -5,12 +5,15 @@
 //                   [--up auto|AXIS] [--facing auto|AXIS] [--pin JOINT=X,Y,Z]...
 //                   [--vertex-budget N] [--voxel-budget N] [--repeat N] [--graph GRAPH.json]
 //
-// Prints a JSON report (template, cost, plausible, up, facing, symmetric, timings, notes) on
-// standard output. --repeat runs the embedding N times and reports the median timings; --graph
-// writes the medial graph (sphere centres, radii, edges, extremities) for inspection.
+// The mesh is welded first (coincident vertices merged), as the filter does, so the embedding is
+// the one the filter gets. Prints a JSON report (template, cost, plausible, up, facing,
+// symmetric, timings, notes) on standard output. --repeat runs the embedding N times and reports
+// the median timings; --graph writes the medial graph (sphere centres, radii, edges, extremities)
+// for inspection.
 #include "mesh_reader.h"
 #include "sdstylize/embedding.h"
 #include "sdstylize/skeleton.h"
+#include "sdstylize/weld.h"
 
 #include <nlohmann/json.hpp>
 
@@ -118,6 +121,9 @@ int main(int argc, char** argv) {
     sds::Vertices V;
     sds::Faces F;
     sds::tools::read_mesh(mesh_path, &V, &F);
+    const sds::WeldedMesh welded = sds::weld_vertices(V, F);
+    V = welded.V;
+    F = welded.F;
     if (!graph_path.empty()) write_graph(graph_path, V, F, options);
     std::vector<sds::Embedding> runs;
     for (int r = 0; r < repeat; ++r) runs.push_back(sds::embed_skeleton(V, F, options));
@@ -137,6 +143,7 @@ int main(int argc, char** argv) {
     report["mesh"] = mesh_path;
     report["vertices"] = V.rows();
     report["faces"] = F.rows();
+    report["merged_vertices"] = welded.merged_vertices;
     report["template"] = e.skeleton.layout->name;
     report["cost"] = e.cost;
     report["plausible"] = e.plausible();

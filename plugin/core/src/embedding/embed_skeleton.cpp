@@ -82,30 +82,11 @@ double field_spacing(const Vertices& V, int voxel_budget) {
 
 namespace {
 
-/// The faces of the component (by shared vertices) with the largest area, and its share.
-std::pair<Faces, double> largest_component(const Vertices& V, const Faces& F) {
-  std::vector<int> parent(V.rows());
-  std::iota(parent.begin(), parent.end(), 0);
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int c = 1; c < 3; ++c) parent[find_root(parent, F(f, c))] = find_root(parent, F(f, 0));
-  std::vector<double> area(V.rows(), 0.0);
-  double total = 0;
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
-    const double A = 0.5 * (b - a).cross(c - a).norm();
-    area[find_root(parent, F(f, 0))] += A;
-    total += A;
-  }
-  const int largest = static_cast<int>(std::max_element(area.begin(), area.end()) - area.begin());
-  std::vector<Eigen::Index> kept;
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    if (find_root(parent, F(f, 0)) == largest) kept.push_back(f);
-  Faces out(static_cast<Eigen::Index>(kept.size()), 3);
-  for (size_t k = 0; k < kept.size(); ++k) out.row(static_cast<Eigen::Index>(k)) = F.row(kept[k]);
-  return {out, total > 0 ? area[largest] / total : 0.0};
-}
-
-Embedding embed_figure(const Vertices& V, const Faces& F, const EmbeddingOptions& options) {
+/// The fit to (V, F). Heights (feet at the bottom, the head at the top) and sizes are measured in
+/// `frame`'s bounding box when given (the whole character, when parts of it are left out), else
+/// in the mesh's.
+Embedding embed_figure(const Vertices& V, const Faces& F, const EmbeddingOptions& options,
+                       const Vertices* frame = nullptr) {
   const Clock::time_point start = Clock::now();
   Embedding result;
   std::vector<const SkeletonTemplate*> layouts = templates_to_try(options);
@@ -196,8 +177,9 @@ Embedding embed_figure(const Vertices& V, const Faces& F, const EmbeddingOptions
   std::string failures;
   for (const SkeletonTemplate* t : layouts) {
     try {
-      DiscreteEmbedding d = discrete_embedding(graph, *t, ups, mesh.V, mirror_hint, options.pinned,
-                                               facing.squaredNorm() > 0 ? &facing : nullptr);
+      DiscreteEmbedding d =
+          discrete_embedding(graph, *t, ups, frame ? *frame : mesh.V, mirror_hint, options.pinned,
+                             facing.squaredNorm() > 0 ? &facing : nullptr);
       result.notes.push_back(t->name + " fit: cost " + format(d.cost) + " with up " +
                              axis_name(d.up));
       if (d.cost < best.cost) best = std::move(d);
@@ -238,26 +220,154 @@ Embedding embed_figure(const Vertices& V, const Faces& F, const EmbeddingOptions
 
 }  // namespace
 
+namespace {
+
+/// A separate part of the mesh: its faces and its share of the surface.
+struct Part {
+  std::vector<Eigen::Index> faces;
+  double area = 0, diagonal = 0;
+};
+
+/// The mesh's connected parts, largest surface first.
+std::vector<Part> mesh_parts(const Vertices& V, const Faces& F) {
+  int count = 0;
+  const Eigen::VectorXi component = vertex_components(static_cast<int>(V.rows()), F, &count);
+  std::vector<Part> parts(count);
+  std::vector<Eigen::RowVector3d> lo(count, Eigen::RowVector3d::Constant(INFINITY));
+  std::vector<Eigen::RowVector3d> hi(count, Eigen::RowVector3d::Constant(-INFINITY));
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int c = component[F(f, 0)];
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), d = V.row(F(f, 2));
+    parts[c].faces.push_back(f);
+    parts[c].area += 0.5 * (b - a).cross(d - a).norm();
+    for (int k = 0; k < 3; ++k) {
+      lo[c] = lo[c].cwiseMin(V.row(F(f, k)));
+      hi[c] = hi[c].cwiseMax(V.row(F(f, k)));
+    }
+  }
+  for (int c = 0; c < count; ++c) parts[c].diagonal = (hi[c] - lo[c]).norm();
+  std::sort(parts.begin(), parts.end(),
+            [](const Part& a, const Part& b) { return a.area > b.area; });
+  return parts;
+}
+
+/// The faces of the parts not in `left_out`.
+Faces faces_without(const Faces& F, const std::vector<Part>& parts,
+                    const std::vector<char>& left_out) {
+  std::vector<char> skip(F.rows(), 0);
+  Eigen::Index kept = F.rows();
+  for (size_t p = 0; p < parts.size(); ++p)
+    if (left_out[p])
+      for (Eigen::Index f : parts[p].faces) skip[f] = 1, --kept;
+  Faces out(kept, 3);
+  for (Eigen::Index f = 0, k = 0; f < F.rows(); ++f)
+    if (!skip[f]) out.row(k++) = F.row(f);
+  return out;
+}
+
+/// A fit costing less than this needs no search for props.
+constexpr double kGoodFit = 0.2;
+/// Leaving a part out must lower the cost at least this much: then it was a prop in the way.
+constexpr double kPropGain = 0.1;
+/// The parts tried as props (the largest few by surface, the body among them), and how many
+/// may be left out: at most 1 + 6 + 5 fits in all.
+constexpr int kPropCandidates = 6;
+constexpr int kMaxProps = 2;
+/// Props are smaller than the body: together they hold less than this share of the surface (a
+/// witch's hat: 45%). Without the body, what is left (a hammer's head and handle) may fit a
+/// template by chance.
+constexpr double kMaxPropArea = 0.5;
+
+/// The fit to the mesh without the props that spoil it (a staff, a hammer, a club, a big hat):
+/// a separate part held against the body adds volume and branches the template has no joint
+/// for, or joins limbs that should stay apart. Each candidate part is left out in turn; the one
+/// whose absence lowers the cost most, by at least kPropGain, stays out, and the search goes on
+/// from there. A body part left out leaves the template a limb short, which costs more, so it
+/// stays in (but for a part the rest of the figure can do without, such as a face inside a
+/// helmet).
+Embedding without_props(const Vertices& V, const Faces& F, const std::vector<Part>& parts,
+                        const EmbeddingOptions& options, Embedding whole) {
+  const double D = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+  std::vector<size_t> candidates;
+  for (size_t p = 0; p < parts.size() && candidates.size() < kPropCandidates; ++p)
+    if (parts[p].diagonal >= kMinComponentFraction * D) candidates.push_back(p);
+  // The figure without a prop is still judged as the whole character: the feet at the bottom
+  // of all its parts, the head at their top (leaving the legs out does not make the hips feet).
+  std::vector<char> in_frame(V.rows(), 0);
+  for (const Part& part : parts)
+    if (part.diagonal >= kMinComponentFraction * D)
+      for (Eigen::Index f : part.faces)
+        for (int k = 0; k < 3; ++k) in_frame[F(f, k)] = 1;
+  Vertices frame(std::count(in_frame.begin(), in_frame.end(), 1), 3);
+  for (Eigen::Index i = 0, k = 0; i < V.rows(); ++i)
+    if (in_frame[i]) frame.row(k++) = V.row(i);
+  std::vector<char> left_out(parts.size(), 0);
+  const double total = std::accumulate(parts.begin(), parts.end(), 0.0,
+                                       [](double s, const Part& p) { return s + p.area; });
+  std::vector<std::string> notes;
+  double out_area = 0;
+  Embedding best = std::move(whole);
+  while (best.cost > kGoodFit && static_cast<int>(notes.size()) < kMaxProps) {
+    int chosen = -1;
+    Embedding fit;
+    for (size_t p : candidates) {
+      if (left_out[p] || out_area + parts[p].area > kMaxPropArea * total) continue;
+      left_out[p] = 1;
+      try {
+        Embedding e = embed_figure(V, faces_without(F, parts, left_out), options, &frame);
+        if (e.cost <= best.cost - kPropGain && (chosen < 0 || e.cost < fit.cost))
+          chosen = static_cast<int>(p), fit = std::move(e);
+      } catch (const Error&) {
+        // Nothing fits without this part: it is part of the body.
+      }
+      left_out[p] = 0;
+    }
+    if (chosen < 0) break;
+    left_out[chosen] = 1;
+    out_area += parts[chosen].area;
+    notes.push_back("left a separate part (" + format(100 * parts[chosen].area / total) +
+                    "% of the surface) out of the skeleton's fit as a prop: the " +
+                    fit.skeleton.layout->name + " fits without it at cost " + format(fit.cost) +
+                    " instead of " + format(best.cost));
+    best = std::move(fit);
+  }
+  best.notes.insert(best.notes.begin(), notes.begin(), notes.end());
+  return best;
+}
+
+}  // namespace
+
 Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptions& options) {
+  const Clock::time_point start = Clock::now();
   Embedding whole = embed_figure(V, F, options);
-  if (whole.plausible() || !options.pinned.empty()) return whole;
+  if (!options.pinned.empty()) return whole;
+  const std::vector<Part> parts = mesh_parts(V, F);
+  Embedding best = without_props(V, F, parts, options, std::move(whole));
   // A rider on its mount: no template fits the whole, the quadruped least badly, but it may
   // fit the largest part alone (the mount), and the others (the rider, its arms) then ride on
   // it as parts (find_attached_parts). Where the biped fits least badly, the largest part is a
   // hat or a prop as often as a body: no figure of its own.
-  if (whole.skeleton.layout->name != "quadruped") return whole;
-  const auto [figure, share] = largest_component(V, F);
-  if (figure.rows() == F.rows() || share < kFigureArea) return whole;
-  EmbeddingOptions mount = options;
-  mount.skeleton_template = "quadruped";
-  Embedding alone = embed_figure(V, figure, mount);
-  if (!alone.plausible()) return whole;
-  alone.notes.insert(alone.notes.begin(),
-                     "no template fits the whole mesh (cost " + format(whole.cost) +
-                         "): the quadruped is fitted to its largest part, a mount (" +
-                         format(100 * share) + "% of the surface), and the other parts ride on it");
-  alone.timings.total += whole.timings.total;
-  return alone;
+  const double total = std::accumulate(parts.begin(), parts.end(), 0.0,
+                                       [](double s, const Part& p) { return s + p.area; });
+  if (!best.plausible() && best.skeleton.layout->name == "quadruped" && parts.size() > 1 &&
+      parts[0].area >= kFigureArea * total) {
+    EmbeddingOptions mount = options;
+    mount.skeleton_template = "quadruped";
+    Faces figure(static_cast<Eigen::Index>(parts[0].faces.size()), 3);
+    for (size_t k = 0; k < parts[0].faces.size(); ++k)
+      figure.row(static_cast<Eigen::Index>(k)) = F.row(parts[0].faces[k]);
+    Embedding alone = embed_figure(V, figure, mount);
+    if (alone.plausible()) {
+      alone.notes.insert(alone.notes.begin(),
+                         "no template fits the whole mesh (cost " + format(best.cost) +
+                             "): the quadruped is fitted to its largest part, a mount (" +
+                             format(100 * parts[0].area / total) +
+                             "% of the surface), and the other parts ride on it");
+      best = std::move(alone);
+    }
+  }
+  best.timings.total = seconds_since(start);
+  return best;
 }
 
 }  // namespace sds
