@@ -17,10 +17,10 @@ from sdstylize import corpus, quality
 TARGET = 0.9
 """The share of the corpus that must come out clean (issue 9)."""
 CLEAN = {
-    "battlemage", "boar", "bull", "camel", "donkey", "giraffe", "gladiator", "horse",
-    "indian_archer", "indian_horseman", "lion", "mummy", "ortnok", "princess", "roman_general",
-    "sarge", "shaman", "sheep", "shevaar", "taman", "tribune", "ufo_soldier", "valkyrie",
-    "wild_sow",
+    "anubis_warrior", "battlemage", "boar", "bull", "camel", "donkey", "giraffe", "gladiator",
+    "horse", "indian_archer", "indian_horseman", "lion", "mummy", "ortnok", "princess",
+    "roman_cavalry", "roman_general", "sarge", "shaman", "sheep", "shevaar", "taman", "thor",
+    "tribune", "ufo_soldier", "valkyrie", "wild_sow",
 }  # fmt: skip
 """The characters clean today (make corpus): a change that breaks one is a regression."""
 
@@ -102,7 +102,7 @@ def test_the_clean_characters_stay_clean(runs: dict[str, quality.Run], name: str
 
 
 @pytest.mark.xfail(
-    strict=True, reason="issue 9 stays open: 24 of 36 clean (refusals, folds, snouts)"
+    strict=True, reason="issue 9 stays open: 27 of 36 clean (refusals, folds, snouts)"
 )
 def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quality.Run]):
     failures = {
@@ -123,7 +123,8 @@ RIDERS = ("war_elephant", "indian_horseman", "roman_cavalry", "tribune")
 @pytest.mark.parametrize("name", RIDERS)
 def test_a_rider_rides_its_mount(runs: dict[str, quality.Run], name: str):
     """No template fits a horse or an elephant with its rider, but the quadruped fits the mount
-    alone (the largest part): the rider and what it holds are carried as parts, on the body."""
+    without it (the rider left out as a prop, or the largest part alone): the rider and what it
+    holds are carried as parts, on the body."""
     run = runs[name]
     assert run.quality is not None, run.error
     assert run.skeleton.template == "quadruped"
@@ -131,10 +132,14 @@ def test_a_rider_rides_its_mount(runs: dict[str, quality.Run], name: str):
     assert run.quality.parts_attached, f"a part drifted by {run.quality.part_drift:.3g}"
 
 
-@pytest.mark.parametrize("name", ["sorceress", "thor"])
-def test_a_figure_that_fits_the_biped_least_badly_is_still_refused(
+@pytest.mark.parametrize("name", ["anubis_warrior", "sorceress", "thor"])
+def test_a_biped_with_a_prop_is_fitted_as_a_biped_without_it(
     runs: dict[str, quality.Run], name: str
 ):
-    """Its largest part is a hat or a prop as often as a body: no mount to fall back on."""
-    assert runs[name].quality is None
-    assert "no plausible biped skeleton fits this mesh" in runs[name].error
+    """A staff, a hammer or a big hat spoils the fit of the whole figure (anubis_warrior fitted
+    the quadruped best, at 0.51; thor and the sorceress were refused, at 1.01 and 0.69): left
+    out of the fit as a prop, the biped fits, and its largest part is not taken for a mount."""
+    run = runs[name]
+    assert run.quality is not None, run.error
+    assert run.skeleton.template == "biped"
+    assert run.report["embedding_cost"] < 0.4
