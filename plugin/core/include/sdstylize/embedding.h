@@ -71,10 +71,12 @@ struct Embedding {
 /// Embeds a skeleton template into the character (V, F). Works on any unit scale, either face
 /// winding, several (possibly overlapping) components, small holes and non-manifold edges; the
 /// character stands along one of the coordinate axes. Throws Error for input it cannot use
-/// (no triangles, no volume, unknown option values, pins of unknown joints). When no template
-/// fits plausibly, the quadruped least badly, and no joint is pinned, a quadruped fitted to the
-/// largest component alone (a mount under its rider, kFigureArea) is returned if it is
-/// plausible, with a note.
+/// (no triangles, no volume, unknown option values, pins of unknown joints). With no joint
+/// pinned, separate parts whose absence makes the fit clearly better (props: a staff, a hammer,
+/// a rider; see embedding/embed_skeleton.cpp) are left out of it, with a note. When no template
+/// fits plausibly even so, the quadruped least badly, a quadruped fitted to the largest
+/// component alone (a mount under its rider, kFigureArea) is returned if it is plausible, with
+/// a note.
 Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptions& options = {});
 
 // ---------------------------------------------------------------------------------------------
