@@ -411,6 +411,24 @@ TEST(Embedding, IgnoresSmallPartsAndSurvivesHoles) {
   EXPECT_LT(worst_error(e, c, Eigen::Matrix3d::Identity(), 1.0, &which), 0.06) << which;
 }
 
+TEST(Embedding, LeavesAHeldStaffOutOfTheFit) {
+  // The capsule biped (one component per capsule) holding a staff, a separate capsule through
+  // its right hand from near the ground to above its shoulder: a false limb the template has no
+  // joint for. The fit without it is the biped's, and the note says so.
+  const Character c = biped();
+  test::Mesh m = c.mesh;
+  const Eigen::Vector3d hand = c.joints.at("r_hand");
+  add_capsule(&m, {hand.x(), 0.1, hand.z()}, {hand.x(), 1.7, hand.z()}, 0.03);
+  const Embedding e = embed_skeleton(m.V, m.F, quick());
+  ASSERT_EQ(e.skeleton.layout, &biped_template());
+  EXPECT_TRUE(e.plausible()) << e.cost;
+  bool noted = false;
+  for (const std::string& n : e.notes) noted = noted || n.find("as a prop") != std::string::npos;
+  EXPECT_TRUE(noted);
+  std::string which;
+  EXPECT_LT(worst_error(e, c, Eigen::Matrix3d::Identity(), 1.0, &which), 0.06) << which;
+}
+
 TEST(Embedding, IgnoresDuplicateFaces) {
   // Every face doubled (once reversed): the same surface, the same skeleton, and a note.
   const Character c = biped();
