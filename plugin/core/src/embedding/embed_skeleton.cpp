@@ -269,9 +269,9 @@ Faces faces_without(const Faces& F, const std::vector<Part>& parts,
 constexpr double kGoodFit = 0.2;
 /// Leaving a part out must lower the cost at least this much: then it was a prop in the way.
 constexpr double kPropGain = 0.1;
-/// The parts tried as props (the largest few by surface, the body among them), and how many
-/// may be left out: at most 1 + 6 + 5 fits in all.
-constexpr int kPropCandidates = 6;
+/// The parts tried as props (the largest few by surface, the body among them: the corpus's
+/// props rank second to fourth), and how many may be left out: at most 4 + 3 more fits.
+constexpr int kPropCandidates = 4;
 constexpr int kMaxProps = 2;
 /// Props are smaller than the body: together they hold less than this share of the surface (a
 /// witch's hat: 45%). Without the body, what is left (a hammer's head and handle) may fit a
