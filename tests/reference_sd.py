@@ -41,6 +41,7 @@ MIN_DISTANCE = 1e-6  # d_i >= MIN_DISTANCE * bounding-box diagonal
 DEGENERATE = 1e-12  # twice-area <= DEGENERATE * (sum of squared edge lengths): skipped
 THRESHOLD = 0.01  # soft weight threshold
 STRONG = 0.5  # "w >= 0.5": the vertex belongs to the bone
+STUBBY_LIMB = 0.8  # R_j >= 0.8 k_j for hand and feet bones
 MARK_COUNTS = 0.25  # a marked vertex counts for bone j when w_j >= 0.25 (section 5)
 GAUSS_NEWTON_STEPS = 20
 GAUSS_NEWTON_TOL = 1e-10
@@ -670,8 +671,8 @@ def target_skeleton(
     k = target / lengths
     # Across at most twice as much as along (R_j <= 2 k_j): bent parts fold otherwise.
     r = np.where(skeleton.labels == "H", 1.0, np.minimum(target_width / width, 2.0 * k))
-    # Stubby limbs: never thinner for their length than the input's (R_j >= k_j).
-    r = np.where(skeleton.limb, np.maximum(r, np.minimum(1.0, k)), r)
+    # Stubby limbs: hardly thinner for their length than the input's (R_j >= 0.8 k_j).
+    r = np.where(skeleton.limb, np.maximum(r, np.minimum(1.0, STUBBY_LIMB * k)), r)
     return TargetSkeleton(skeleton.with_joints(skeleton.pose(k)), k, r, width, target_width)
 
 

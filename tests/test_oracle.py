@@ -280,12 +280,11 @@ def test_eq1_holds_for_the_target_skeleton(
     assert rho_bf == pytest.approx(body_to_feet or input_rho_bf, rel=1e-13)
     assert delta == pytest.approx(body_width, rel=1e-13)
     # R_j: the width scale of Eq. 1's third line, at most twice the bone's own length scale;
-    # a limb's at least its length scale (up to 1): stubby, never thinner for its length.
+    # a limb's at least 0.8 its length scale (up to 1): stubby, hardly thinner for its length.
     across = np.minimum(target.target_width / width, 2.0 * target.k)
     limb = np.isin(skeleton.labels, ["A", "F"])
-    across = np.where(limb, np.maximum(across, np.minimum(1.0, target.k)), across)
+    across = np.where(limb, np.maximum(across, np.minimum(1.0, 0.8 * target.k)), across)
     expected = np.where(skeleton.labels == "H", 1.0, across)
-    assert np.all(target.r[limb] >= np.minimum(1.0, target.k[limb]) - 1e-15)
     np.testing.assert_allclose(target.r, expected, rtol=1e-13)
     lengths = target.skeleton.lengths
     mirror = [skeleton.index(b.mirror) for b in skeleton.bones]

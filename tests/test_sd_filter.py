@@ -124,10 +124,10 @@ def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.linalg.norm(points - (a + t[:, None] * (b - a)), axis=1)
 
 
-@pytest.mark.parametrize("delta", [0.8, 0.3])
-def test_legs_never_get_thinner_for_their_length(delta):
-    """Stubby limbs (R_j >= k_j): narrowing the body to 0.3 head lengths (R far below the legs'
-    length scale) leaves each leg at least as thick for its length as in the input."""
+@pytest.mark.parametrize("delta", [0.8, 0.2])
+def test_legs_stay_stubby_when_the_body_narrows(delta):
+    """Stubby limbs (R_j >= 0.8 k_j): narrowing the body to 0.2 head lengths (R far below the
+    legs' length scale) leaves each leg nearly as thick for its length as in the input."""
     dog = procedural("quadruped")
     joints = dog.joints
     before = arrays(dog)[0]
@@ -144,7 +144,7 @@ def test_legs_never_get_thinner_for_their_length(delta):
         )
         thick_in = np.median(radius[leg]) / np.linalg.norm(b - a)
         thick_out = np.median(_segment_distance(after[leg], a2, b2)) / np.linalg.norm(b2 - a2)
-        assert thick_out >= 0.9 * thick_in, (parent, thick_in, thick_out)
+        assert thick_out >= 0.75 * thick_in, (parent, thick_in, thick_out)
 
 
 def test_head_sphere_weight_makes_the_head_rounder():

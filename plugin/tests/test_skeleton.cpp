@@ -123,14 +123,15 @@ TEST(TargetSkeleton, MeetsEquationOneExactly) {
             EXPECT_NEAR(t.skeleton.length(j), t.skeleton.length(tl.bones[j].mirror), 1e-12);
           }
           // R_j = delta_WB L_H / W, at most kMaxWidthToLength times the bone's own k_j, and a
-          // limb's at least min(1, k_j): stubby limbs.
+          // limb's at least min(1, kStubbyLimb k_j): stubby limbs.
           const double k = t.length_scale[j];
           const BoneLabel label = tl.bones[j].label;
           const bool limb = label == BoneLabel::Hand || label == BoneLabel::Feet;
           const double across = std::min(p.body_width / width, kMaxWidthToLength * k);
           EXPECT_DOUBLE_EQ(t.width_scale[j], j == tl.head_bone ? 1.0
-                                             : limb            ? std::max(across, std::min(1.0, k))
-                                                               : across);
+                                             : limb
+                                                 ? std::max(across, std::min(1.0, kStubbyLimb * k))
+                                                 : across);
         }
         EXPECT_EQ(t.skeleton.joints.row(0), s.joints.row(0));  // the root stays
       }

@@ -112,11 +112,11 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
     out.length_scale[j] = target_length / s.length(j);
     const double k = out.length_scale[j];
     const bool limb = t.bones[j].label == BoneLabel::Hand || t.bones[j].label == BoneLabel::Feet;
-    // Stubby limbs: never thinner for their length than the input's (R_j >= k_j).
-    out.width_scale[j] =
-        j == t.head_bone ? 1.0
-        : limb           ? std::max(std::min(width_scale, kMaxWidthToLength * k), std::min(1.0, k))
-                         : std::min(width_scale, kMaxWidthToLength * k);
+    // Stubby limbs: hardly thinner for their length than the input's (R_j >= kStubbyLimb k_j).
+    const double across = std::min(width_scale, kMaxWidthToLength * k);
+    out.width_scale[j] = j == t.head_bone ? 1.0
+                         : limb           ? std::max(across, std::min(1.0, kStubbyLimb * k))
+                                          : across;
     const BoneSpec& bone = t.bones[j];
     out.skeleton.joints.row(bone.to) =
         out.skeleton.joints.row(bone.from) +

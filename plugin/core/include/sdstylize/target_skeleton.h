@@ -73,16 +73,19 @@ struct TargetSkeleton {
 /// for its width and folds over itself (the elephant's knees and elbows at its SD head, the
 /// camel's at rho_H 1.5: 597 folded faces, 67 with the cap).
 ///
-/// A limb (hand and feet bones) never becomes thinner for its length than the input's:
-/// R_j >= min(1, k_j), stubby limbs. A quadruped's body is narrowed to delta_WB head lengths
-/// (a rhino's R is 0.32) while its legs keep most of their length to hold the head off the
-/// ground (k 0.6 to 0.8): with R alone its legs became sticks under a big head.
+/// A limb (hand and feet bones) becomes hardly thinner for its length than the input's:
+/// R_j >= min(1, kStubbyLimb k_j), stubby limbs. A quadruped's body is narrowed to delta_WB
+/// head lengths (a rhino's R is 0.32) while its legs keep most of their length to hold the head
+/// off the ground (k 0.6 to 0.8): with R alone its legs became sticks under a big head.
 ///
 /// `sd_head`, when positive, is the rho_H that head 0 stands for (grounded_sd_head_proportion);
 /// otherwise head 0 stands for sd_head_proportion.
 TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width,
                                double sd_head = 0.0);
 constexpr double kMaxWidthToLength = 2.0;
+/// 1 (the input's own thickness for the length) pinched a biped's shoulder, between the narrow
+/// clavicle and the arm, into a fold (anubis_warrior); 0.8 did not, and keeps legs stubby.
+constexpr double kStubbyLimb = 0.8;
 
 /// The paper's body width: the summed length of the shoulder bones. Also a floor for the
 /// measured width, for meshes whose torso binds few vertices.
