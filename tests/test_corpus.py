@@ -143,3 +143,32 @@ def test_a_biped_with_a_prop_is_fitted_as_a_biped_without_it(
     assert run.quality is not None, run.error
     assert run.skeleton.template == "biped"
     assert run.report["embedding_cost"] < 0.4
+
+
+FOLDED = ("african_elephant", "war_elephant", "pig", "anubis_warrior")
+"""Characters whose SD targets fold (84, 23, 48 and 8 faces: bone maps blended too steeply on
+a coarse mesh), which the smoothing cut cannot repair: the region is stiffened toward the
+input's shape instead (docs/algorithm.md, section 7)."""
+
+
+def crushed_share(before: np.ndarray, after: np.ndarray, faces: np.ndarray) -> float:
+    """The share of faces whose output area is under 5% of their input area, scaled by the
+    square of the output's size over the input's (largest bbox side): a fold repair that
+    collapses a region into a spike or a sheet crushes its faces."""
+    size = np.ptp(after, axis=0).max() / np.ptp(before, axis=0).max()
+    area_in = np.linalg.norm(quality.face_normals(before, faces), axis=1) * size**2
+    area_out = np.linalg.norm(quality.face_normals(after, faces), axis=1)
+    real = area_in > 0
+    return float((area_out[real] < 0.05 * area_in[real]).mean())
+
+
+@pytest.mark.parametrize("name", FOLDED)
+def test_folded_targets_are_repaired_without_crushing_the_surface(
+    runs: dict[str, quality.Run], name: str
+):
+    run = runs[name]
+    assert run.quality is not None, run.error
+    assert run.quality.no_folds, f"{run.quality.folds} of {run.quality.faces} faces folded"
+    # Stiffened toward smoothness alone, as before, the pig's legs collapsed into spikes and
+    # the elephant's shoulders into sheets: 3% and 5% of their faces crushed.
+    assert crushed_share(run.before, run.after, run.faces) <= 0.005

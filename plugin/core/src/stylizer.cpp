@@ -338,6 +338,11 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most, or stiffened
   const Faces& F = setup_.F;
   const int n = static_cast<int>(X.rows());
+  // Stiffened toward the input's shape, to 4^11 times the data, on a coarse mesh only: on a
+  // dense one the local scale of a folded solution varies from vertex to vertex and the
+  // surface crumples (the CGAL bull's head at rho_H 1.5).
+  const bool coarse = n < kWeightVertices;
+  const int shape_rounds = coarse ? 12 : 0;
   std::vector<char> flipped(F.rows());
   auto inverted = [&] {
     const int m = static_cast<int>(F.rows());
@@ -363,13 +368,17 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   int fewest = initially;
   Eigen::VectorXd cut = Eigen::VectorXd::Zero(n);  // smoothing weight removed (< 0: added)
   std::vector<int> local(n, -1), members;
-  for (int round = 0; round < 2 * kRounds && !faces.empty(); ++round) {
+  for (int round = 0; round < 2 * kRounds + shape_rounds && !faces.empty(); ++round) {
     // Where cutting the smoothing leaves folds, the targets themselves fold (two bones' maps
     // blended too steeply, on coarse meshes whose smoothing is all but gone): start again
     // from the best solution and stiffen the region instead, by 4^step times its data weight.
+    // First toward the input's own shape at the solution's local scale (the Laplacian of the
+    // displacement: the region keeps its form where the targets fold; toward smoothness alone
+    // a coarse leg collapses into a spike), then toward smoothness as Eq. 10 does.
+    const bool shape = round >= kRounds && round < kRounds + shape_rounds;
     const bool stiffen = round >= kRounds;
-    const int step = stiffen ? round - kRounds : round;
-    if (round == kRounds) {
+    const int step = shape ? round - kRounds : stiffen ? round - kRounds - shape_rounds : round;
+    if (round == kRounds || round == kRounds + shape_rounds) {
       X = best;
       faces = inverted();
       cut.setZero();
@@ -395,11 +404,21 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
     for (int r = 0; r < k; ++r)
       for (SparseMatrix::InnerIterator it(A_, members[r]); it; ++it)  // A is symmetric
         t.emplace_back(r, static_cast<int>(it.row()), it.value());
+    // Stiffening toward the input's shape adds -cut_q |(L X)_q - s_q (L V)_q|^2: its part of
+    // the right-hand side is -L^T diag(cut) s (L V).
+    Eigen::MatrixXd rhs = b(members, Eigen::all);
     for (int q : members) {
       if (cut[q] == 0) continue;
+      Eigen::RowVector3d detail = Eigen::RowVector3d::Zero();
+      if (shape) {
+        const double s = local_scale(q, X);
+        for (SparseMatrix::InnerIterator j(Lt_, q); j; ++j)
+          detail += s * j.value() * setup_.V.row(j.row());
+      }
       for (SparseMatrix::InnerIterator i(Lt_, q); i; ++i) {  // row q of L
         const int r = local[i.row()];
         if (r < 0) continue;
+        if (shape) rhs.row(r) -= i.value() * cut[q] * detail;
         for (SparseMatrix::InnerIterator j(Lt_, q); j; ++j)
           t.emplace_back(r, static_cast<int>(j.row()), -i.value() * cut[q] * j.value());
       }
@@ -408,7 +427,6 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
     rows.setFromTriplets(t.begin(), t.end());
     const SparseMatrix rows_t = rows.transpose();  // column r: row r of A'
     std::vector<Eigen::Triplet<double>> inner;
-    Eigen::MatrixXd rhs = b(members, Eigen::all);
     for (int r = 0; r < k; ++r)
       for (SparseMatrix::InnerIterator it(rows_t, r); it; ++it) {
         const int c = static_cast<int>(it.row());
@@ -430,10 +448,9 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
     }
   }
   // Where neither removes them, the targets fold the region outright: on a coarse mesh,
-  // flatten it into the membrane its boundary spans (every vertex at its neighbours' mean, as
-  // in Tutte's embedding, which cannot fold inside a convex boundary), a ring wider each round.
-  // (On a dense one the flat patch shows: a dent across the CGAL man's eye at rho_H 1.5.)
-  const bool coarse = n < kWeightVertices;
+  // replace it by the input's shape at the region's scale laid into the membrane its boundary
+  // spans (the displacement harmonic, as in Tutte's embedding), a ring wider each round.
+  // (On a dense one the patch shows: a crumpled rim on the diplodocus' head at rho_H 1.5.)
   for (int round = 0; coarse && round < kRounds && fewest > 0; ++round) {
     X = best;
     faces = inverted();
@@ -533,10 +550,42 @@ std::vector<int> Stylizer::fold_region(const std::vector<int>& faces, int rings)
   return region;
 }
 
+namespace {
+
+/// sqrt(sum |X_j - X_c|^2 / sum |V_j - V_c|^2) over pairs (j, centre c) of `pairs`.
+template <class Pairs>
+double spread_ratio(const Vertices& V, const Eigen::MatrixXd& X, Pairs&& pairs) {
+  double x = 0, v = 0;
+  pairs([&](int j, const Eigen::RowVector3d& xc, const Eigen::RowVector3d& vc) {
+    x += (X.row(j) - xc).squaredNorm();
+    v += (V.row(j) - vc).squaredNorm();
+  });
+  return v > 0 ? std::sqrt(x / v) : 1.0;
+}
+
+}  // namespace
+
+double Stylizer::local_scale(int i, const Eigen::MatrixXd& X) const {
+  return spread_ratio(setup_.V, X, [&](auto&& add) {
+    for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
+      add(static_cast<int>(it.row()), X.row(i), setup_.V.row(i));
+  });
+}
+
+double Stylizer::region_scale(const std::vector<int>& region, const Eigen::MatrixXd& X) const {
+  const Eigen::RowVector3d x_mean = X(region, Eigen::all).colwise().mean();
+  const Eigen::RowVector3d v_mean = setup_.V(region, Eigen::all).colwise().mean();
+  return spread_ratio(setup_.V, X, [&](auto&& add) {
+    for (int i : region) add(i, x_mean, v_mean);
+  });
+}
+
 bool Stylizer::flatten(const std::vector<int>& region, Eigen::MatrixXd& X) const {
   const int k = static_cast<int>(region.size());
   std::vector<int> local(X.rows(), -1);
   for (int r = 0; r < k; ++r) local[region[r]] = r;
+  const Vertices& V = setup_.V;
+  const double s = region_scale(region, X);
   std::vector<Eigen::Triplet<double>> t;
   Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(k, 3);
   bool bounded = false;
@@ -546,6 +595,7 @@ bool Stylizer::flatten(const std::vector<int>& region, Eigen::MatrixXd& X) const
       const int j = static_cast<int>(it.row());
       if (j == region[r]) continue;
       degree += 1;
+      rhs.row(r) -= s * V.row(j);  // s (L_c V): the input's detail, scaled
       if (local[j] >= 0) {
         t.emplace_back(r, local[j], -1.0);
       } else {
@@ -553,6 +603,7 @@ bool Stylizer::flatten(const std::vector<int>& region, Eigen::MatrixXd& X) const
         bounded = true;
       }
     }
+    rhs.row(r) += s * degree * V.row(region[r]);
     t.emplace_back(r, r, degree);
   }
   if (!bounded) return false;  // a whole component: no boundary to span

@@ -124,8 +124,9 @@ class Stylizer {
   /// with the rest fixed, until it is fold-free or the smoothing is nearly gone there. Folds
   /// that outlast the cut are in the targets themselves (two bones' maps blended too steeply,
   /// on coarse meshes whose smoothing is all but gone): then the region is stiffened instead,
-  /// by 4x more smoothing each round. Folds left after that are flattened on a coarse mesh
-  /// (flatten), then untangled vertex by vertex (untangle). The
+  /// by 4x more each round, first toward the input's shape at the solution's local scale
+  /// (local_scale), then toward smoothness. Folds left after that are flattened on a coarse
+  /// mesh (flatten), then untangled vertex by vertex (untangle). The
   /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
   /// measure_proportions of X (V or an output), on the weights' subdivision for a coarse mesh:
@@ -136,9 +137,16 @@ class Stylizer {
   int untangle(Eigen::MatrixXd& X) const;
   /// The vertices of `faces` and `rings` rings of neighbours around them.
   std::vector<int> fold_region(const std::vector<int>& faces, int rings) const;
-  /// Moves the region's vertices to the membrane spanned by the vertices around it: each at its
-  /// neighbours' mean (uniform weights, Tutte). False, X unchanged, when it has no boundary.
+  /// Moves the region's vertices to the input's shape at the region's scale (region_scale)
+  /// laid into the membrane spanned by the vertices around it: the displacement from that
+  /// shape is at each vertex its neighbours' mean (uniform weights, Tutte). False, X
+  /// unchanged, when it has no boundary.
   bool flatten(const std::vector<int>& region, Eigen::MatrixXd& X) const;
+  /// How much X has grown around vertex i against the input: the RMS length of its one-ring
+  /// edges in X over the same in V.
+  double local_scale(int i, const Eigen::MatrixXd& X) const;
+  /// The same over a region: its RMS distance to its centroid in X over the same in V.
+  double region_scale(const std::vector<int>& region, const Eigen::MatrixXd& X) const;
 
   StylizeSetup setup_;
   MeshDiagnosis diagnosis_;
