@@ -364,7 +364,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   const int initially = static_cast<int>(faces.size());
   // A round can trade folds for others elsewhere (when the targets themselves fold, at
   // extreme proportions): keep the best solution seen.
-  Eigen::MatrixXd best = X;
+  Eigen::MatrixXd best = X, best_cut;
   int fewest = initially;
   Eigen::VectorXd cut = Eigen::VectorXd::Zero(n);  // smoothing weight removed (< 0: added)
   std::vector<int> local(n, -1), members;
@@ -372,14 +372,26 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
     // Where cutting the smoothing leaves folds, the targets themselves fold (two bones' maps
     // blended too steeply, on coarse meshes whose smoothing is all but gone): start again
     // from the best solution and stiffen the region instead, by 4^step times its data weight.
-    // First toward the input's own shape at the solution's local scale (the Laplacian of the
-    // displacement: the region keeps its form where the targets fold; toward smoothness alone
-    // a coarse leg collapses into a spike), then toward smoothness as Eq. 10 does.
-    const bool shape = round >= kRounds && round < kRounds + shape_rounds;
+    // First toward smoothness, as Eq. 10 does; where that leaves folds, again from the cut's
+    // best, toward the input's own shape at the solution's local scale (the Laplacian of the
+    // displacement: the region keeps its form where the targets fold, where toward smoothness
+    // a coarse leg collapses into a spike).
     const bool stiffen = round >= kRounds;
-    const int step = shape ? round - kRounds : stiffen ? round - kRounds - shape_rounds : round;
-    if (round == kRounds || round == kRounds + shape_rounds) {
-      X = best;
+    const bool shape = round >= 2 * kRounds;
+    const int step = shape ? round - 2 * kRounds : stiffen ? round - kRounds : round;
+    if (round == kRounds) best_cut = best;
+    if (round == 2 * kRounds) {
+      // The least change first: where moving a few vertices toward their neighbours' mean
+      // unfolds the best solution, keep that rather than reshape a region.
+      Eigen::MatrixXd untangled = best;
+      if (untangle(untangled) == 0) {
+        best = std::move(untangled);
+        fewest = 0;
+        break;
+      }
+    }
+    if (round == kRounds || round == 2 * kRounds) {
+      X = shape ? best_cut : best;
       faces = inverted();
       cut.setZero();
       for (int i : members) local[i] = -1;

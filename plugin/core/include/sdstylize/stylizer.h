@@ -124,9 +124,10 @@ class Stylizer {
   /// with the rest fixed, until it is fold-free or the smoothing is nearly gone there. Folds
   /// that outlast the cut are in the targets themselves (two bones' maps blended too steeply,
   /// on coarse meshes whose smoothing is all but gone): then the region is stiffened instead,
-  /// by 4x more each round, first toward the input's shape at the solution's local scale
-  /// (local_scale), then toward smoothness. Folds left after that are flattened on a coarse
-  /// mesh (flatten), then untangled vertex by vertex (untangle). The
+  /// by 4x more each round, toward smoothness; where that leaves folds that untangling cannot
+  /// remove, again from the cut's best, toward the input's shape at the solution's local scale
+  /// (local_scale, coarse meshes). Folds left after that are flattened on a coarse mesh
+  /// (flatten), then untangled vertex by vertex (untangle). The
   /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
   /// measure_proportions of X (V or an output), on the weights' subdivision for a coarse mesh:
