@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pymeshlab
 import pytest
-from sdstylize import corpus, quality
+from sdstylize import FILTER, corpus, load, quality
 
 TARGET = 0.9
 """The share of the corpus that must come out clean (issue 9)."""
@@ -172,3 +172,21 @@ def test_folded_targets_are_repaired_without_crushing_the_surface(
     # Stiffened toward smoothness alone, as before, the pig's legs collapsed into spikes and
     # the elephant's shoulders into sheets: 3% and 5% of their faces crushed.
     assert crushed_share(run.before, run.after, run.faces) <= 0.005
+
+
+@pytest.mark.parametrize("name", ["valkyrie", "taman", "mummy", "shevaar"])
+def test_at_the_papers_lowest_head_proportion_the_body_keeps_its_form(name: str):
+    """At head_proportion 1.5 (the paper's Fig. 8(b)) the targets fold the small body under
+    the head (15, 15, 9 and 10 faces left before); stiffened toward smoothness alone it
+    crumpled into a knot, a fifth to a quarter of its faces crushed."""
+    (character,) = (c for c in corpus.CHARACTERS if c.name == name)
+    meshes = pymeshlab.MeshSet()
+    meshes.load_new_mesh(str(corpus.folder() / character.file))
+    before = meshes.current_mesh().vertex_matrix().copy()
+    faces = meshes.current_mesh().face_matrix().astype(np.int64)
+    load()
+    meshes.apply_filter(FILTER, head_proportion=1.5)
+    after = meshes.current_mesh().vertex_matrix()
+    folds = quality.inverted_faces(before, after, faces)
+    assert folds <= quality.FOLD_SHARE * len(faces), f"{folds} of {len(faces)} faces folded"
+    assert crushed_share(before, after, faces) <= 0.005
