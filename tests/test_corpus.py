@@ -145,9 +145,9 @@ def test_a_biped_with_a_prop_is_fitted_as_a_biped_without_it(
     assert run.report["embedding_cost"] < 0.4
 
 
-FOLDED = ("african_elephant", "war_elephant", "pig", "anubis_warrior")
-"""Characters whose SD targets fold (84, 23, 48 and 8 faces: bone maps blended too steeply on
-a coarse mesh), which the smoothing cut cannot repair: the region is stiffened toward the
+FOLDED = ("african_elephant", "war_elephant", "pig")
+"""Characters whose SD targets fold (84, 34 and 42 faces: bone maps blended too steeply on a
+coarse mesh), which the smoothing cut cannot repair: the region is stiffened toward the
 input's shape instead (docs/algorithm.md, section 7)."""
 
 
@@ -177,7 +177,7 @@ def test_folded_targets_are_repaired_without_crushing_the_surface(
 @pytest.mark.parametrize("name", ["valkyrie", "taman", "mummy", "shevaar"])
 def test_at_the_papers_lowest_head_proportion_the_body_keeps_its_form(name: str):
     """At head_proportion 1.5 (the paper's Fig. 8(b)) the targets fold the small body under
-    the head (15, 15, 9 and 10 faces left before); stiffened toward smoothness alone it
+    the head (7, 15, 9 and 10 faces left before); stiffened toward smoothness alone it
     crumpled into a knot, a fifth to a quarter of its faces crushed."""
     (character,) = (c for c in corpus.CHARACTERS if c.name == name)
     meshes = pymeshlab.MeshSet()
