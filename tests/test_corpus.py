@@ -102,7 +102,8 @@ def test_the_clean_characters_stay_clean(runs: dict[str, quality.Run], name: str
 
 
 @pytest.mark.xfail(
-    strict=True, reason="issue 9 stays open: 27 of 36 clean (refusals, folds, snouts)"
+    strict=True,
+    reason="issue 9 stays open: 27 of 36 clean (refusals, low-hung and trunk heads, the fox)",
 )
 def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quality.Run]):
     failures = {
