@@ -392,6 +392,18 @@ def test_fold_count() -> None:
         assert ref.fold_count(sliver, flipped, np.array([[0, 1, 2]])) == folds
 
 
+def _midpoint_subdivision(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every triangle into four at its edges' midpoints (the same surface, non-manifold or not)."""
+    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    unique, index = np.unique(edges, axis=0, return_inverse=True)
+    middle = len(vertices) + index.reshape(-1, 3)
+    a, b, c = faces.T
+    ab, bc, ca = middle.T
+    fine = np.stack([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]], axis=0)
+    fine = fine.transpose(0, 2, 1).reshape(-1, 3)
+    return np.vstack([vertices, vertices[unique].mean(axis=1)]), fine
+
+
 def test_a_drooping_quadruped_head_is_grounded(tmp_path: Path) -> None:
     """The pig's plain SD head (1.2) would sink its head into the ground: head 0 becomes the
     oracle's grounded rho_H, and the output's head clears the lowest paw as it asks."""
@@ -403,6 +415,10 @@ def test_a_drooping_quadruped_head_is_grounded(tmp_path: Path) -> None:
     meshes.meshing_remove_duplicate_vertices()  # the oracle does not weld
     vertices = meshes.current_mesh().vertex_matrix().copy()
     faces = meshes.current_mesh().face_matrix().astype(np.int64)
+    # Past kWeightVertices (2,500), the filter's bone heat is on these vertices, as the oracle's.
+    while len(vertices) < 2500:
+        vertices, faces = _midpoint_subdivision(vertices, faces)
+    meshes.add_mesh(pymeshlab.Mesh(vertices, faces), "pig, subdivided")
     saved = tmp_path / "pig.skeleton.json"
     report = meshes.apply_filter(sdstylize.FILTER, save_skeleton_file=str(saved))
     after = meshes.current_mesh().vertex_matrix()
