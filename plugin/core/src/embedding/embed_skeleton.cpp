@@ -286,7 +286,7 @@ constexpr double kMaxPropArea = 0.5;
 /// stays in (but for a part the rest of the figure can do without, such as a face inside a
 /// helmet).
 Embedding without_props(const Vertices& V, const Faces& F, const std::vector<Part>& parts,
-                        const EmbeddingOptions& options, Embedding whole) {
+                        double total, const EmbeddingOptions& options, Embedding whole) {
   const double D = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
   std::vector<size_t> candidates;
   for (size_t p = 0; p < parts.size() && candidates.size() < kPropCandidates; ++p)
@@ -302,8 +302,6 @@ Embedding without_props(const Vertices& V, const Faces& F, const std::vector<Par
   for (Eigen::Index i = 0, k = 0; i < V.rows(); ++i)
     if (in_frame[i]) frame.row(k++) = V.row(i);
   std::vector<char> left_out(parts.size(), 0);
-  const double total = std::accumulate(parts.begin(), parts.end(), 0.0,
-                                       [](double s, const Part& p) { return s + p.area; });
   std::vector<std::string> notes;
   double out_area = 0;
   Embedding best = std::move(whole);
@@ -342,21 +340,20 @@ Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptio
   Embedding whole = embed_figure(V, F, options);
   if (!options.pinned.empty()) return whole;
   const std::vector<Part> parts = mesh_parts(V, F);
-  Embedding best = without_props(V, F, parts, options, std::move(whole));
+  const double total = std::accumulate(parts.begin(), parts.end(), 0.0,
+                                       [](double s, const Part& p) { return s + p.area; });
+  Embedding best = without_props(V, F, parts, total, options, std::move(whole));
   // A rider on its mount: no template fits the whole, the quadruped least badly, but it may
   // fit the largest part alone (the mount), and the others (the rider, its arms) then ride on
   // it as parts (find_attached_parts). Where the biped fits least badly, the largest part is a
   // hat or a prop as often as a body: no figure of its own.
-  const double total = std::accumulate(parts.begin(), parts.end(), 0.0,
-                                       [](double s, const Part& p) { return s + p.area; });
   if (!best.plausible() && best.skeleton.layout->name == "quadruped" && parts.size() > 1 &&
       parts[0].area >= kFigureArea * total) {
     EmbeddingOptions mount = options;
     mount.skeleton_template = "quadruped";
-    Faces figure(static_cast<Eigen::Index>(parts[0].faces.size()), 3);
-    for (size_t k = 0; k < parts[0].faces.size(); ++k)
-      figure.row(static_cast<Eigen::Index>(k)) = F.row(parts[0].faces[k]);
-    Embedding alone = embed_figure(V, figure, mount);
+    std::vector<char> riders(parts.size(), 1);
+    riders[0] = 0;
+    Embedding alone = embed_figure(V, faces_without(F, parts, riders), mount);
     if (alone.plausible()) {
       alone.notes.insert(alone.notes.begin(),
                          "no template fits the whole mesh (cost " + format(best.cost) +
