@@ -17,10 +17,10 @@ from sdstylize import FILTER, corpus, load, quality
 TARGET = 0.9
 """The share of the corpus that must come out clean (issue 9)."""
 CLEAN = {
-    "anubis_warrior", "battlemage", "boar", "bull", "camel", "donkey", "giraffe", "gladiator",
-    "horse", "indian_archer", "indian_horseman", "lion", "mummy", "ortnok", "princess",
-    "roman_cavalry", "roman_general", "sarge", "shaman", "sheep", "shevaar", "taman", "thor",
-    "tribune", "ufo_soldier", "valkyrie", "wild_sow",
+    "anubis_warrior", "battlemage", "boar", "bull", "camel", "donkey", "fox", "giraffe",
+    "gladiator", "horse", "indian_archer", "indian_horseman", "lion", "mummy", "ortnok",
+    "princess", "roman_cavalry", "roman_general", "sarge", "shaman", "sheep", "shevaar", "taman",
+    "thor", "tribune", "ufo_soldier", "valkyrie", "wild_sow",
 }  # fmt: skip
 """The characters clean today (make corpus): a change that breaks one is a regression."""
 
@@ -103,7 +103,7 @@ def test_the_clean_characters_stay_clean(runs: dict[str, quality.Run], name: str
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 9 stays open: 27 of 36 clean (refusals, low-hung and trunk heads, the fox)",
+    reason="issue 9 stays open: 28 of 36 clean (refusals, low-hung and trunk heads)",
 )
 def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quality.Run]):
     failures = {
@@ -116,6 +116,26 @@ def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quali
     assert clean >= TARGET * len(runs), (
         f"{clean} of {len(runs)} characters clean, the target is {TARGET:.0%}; failures:\n{listed}"
     )
+
+
+FACING = {"0ad-data": -1.0, "megaglest-data": 1.0}
+"""Along z, where each package's animals look: every 0 A.D. animal towards -z, every MegaGlest
+mount towards +z (seen in their pictures)."""
+
+
+@pytest.mark.parametrize("name", [c.name for c in corpus.CHARACTERS if c.template == "quadruped"])
+def test_a_quadruped_looks_the_way_it_was_modelled(runs: dict[str, quality.Run], name: str):
+    """The snout ahead of the chest and of the tail's tip: the fox's bushy tail is thicker
+    than its head, and read by thickness alone the fox was fitted tail first (its ears then hang
+    off the tail's chain, which now costs the fit)."""
+    (character,) = (c for c in corpus.CHARACTERS if c.name == name)
+    run = runs[name]
+    if run.skeleton is None:
+        pytest.skip(f"refused: {run.error}")
+    forward = FACING[character.package]
+    joint = run.skeleton.joints
+    assert forward * (joint["snout"][2] - joint["chest"][2]) > 0
+    assert forward * (joint["snout"][2] - joint["tail_tip"][2]) > 0
 
 
 RIDERS = ("war_elephant", "indian_horseman", "roman_cavalry", "tribune")

@@ -26,7 +26,8 @@
 //               the chest (quadruped);
 //   thickness   a head (a bulge before the neck, see branch_radius) on the quadruped's neck
 //               chain rather than on its tail chain, and its snout on the branch off the head
-//               with the thickest tip (a muzzle, not a horn or an ear);
+//               with the thickest tip (a muzzle, not a horn or an ear); a mirror pair of
+//               branches off the tail chain (ears: the head taken for a bushy tail);
 //   unused      extremities of the graph left without a joint, (branch length / leg length)^2,
 //               a quarter of it for branches off the head (ears, horns);
 //   pin         squared distance of pinned reduced joints to their hint, / D^2, times 100.
@@ -75,6 +76,11 @@ constexpr double kRaisedFoot = 0.25;
 constexpr double kHeadAppendage = 0.25;
 /// A branch's tip thickness: its thickest sphere within this fraction of D of the tip.
 constexpr double kTipReach = 0.06;
+/// Ears: two unused branches off the tail's chain, mirror images within kEarPartner D, their
+/// tips at least kEarSide D off the mirror plane, cost this much thickness.
+constexpr double kEarsOnTheTail = 1.0;
+constexpr double kEarPartner = 0.05;
+constexpr double kEarSide = 0.01;
 /// A quadruped's back may slope this much (cosine to the horizontal) for free.
 constexpr double kSlope = 0.25;
 
@@ -330,6 +336,7 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
   const double reference = std::max(length[0], 1e-12 * D);
   const int head = 2, tail = 3;
   double thickest_appendage = 0;
+  std::vector<int> tail_appendages;
   for (size_t u = 0; u < c.ends.size(); ++u) {
     if (used >> u & 1) continue;
     const Tree& tu = c.end_tree[u];
@@ -351,7 +358,18 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
     const double length = std::min(c.persistence[u], 0.5 * branch);
     unused += (off_head ? kHeadAppendage : 1.0) * std::pow(std::min(length / reference, 1.5), 2);
     if (off_head || off_tail) thickest_appendage = std::max(thickest_appendage, c.tip_radius[u]);
+    if (off_tail) tail_appendages.push_back(static_cast<int>(u));
   }
+  // Two mirror-image branches off the tail's chain are ears: the head was taken for the tail
+  // (a fox's bushy tail is thicker than its head, so the thickness alone reads it reversed).
+  if (c.mirror)
+    for (size_t a = 0; a < tail_appendages.size(); ++a)
+      for (size_t b = a + 1; b < tail_appendages.size(); ++b) {
+        const Eigen::Vector3d pa = c.center(c.ends[tail_appendages[a]]);
+        const Eigen::Vector3d pb = c.center(c.ends[tail_appendages[b]]);
+        const bool off_plane = std::abs(c.mirror->normal.dot(pa) - c.mirror->offset) > kEarSide * D;
+        if (off_plane && (reflect(pa) - pb).norm() < kEarPartner * D) thickness += kEarsOnTheTail;
+      }
   if (!s.biped) {
     if (group_ends[tail][0] >= 0)
       thickest_appendage = std::max(thickest_appendage, c.tip_radius[group_ends[tail][0]]);
