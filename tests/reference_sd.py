@@ -187,11 +187,12 @@ class Skeleton:
         mirror = [self.index(b.mirror) for b in self.bones]
         return (lengths + lengths[mirror]) / 2
 
-    def pose(self, scale: Array) -> dict[str, Array]:
-        """Joints with the root fixed and, in bone order, child = parent + scale_j d_j."""
+    def pose(self, scale: Array, turn: Array | None = None) -> dict[str, Array]:
+        """Joints with the root fixed and, in bone order, child = parent + scale_j Q_j d_j."""
+        turn = np.broadcast_to(np.eye(3), (len(self.bones), 3, 3)) if turn is None else turn
         posed = {self.root: self.joints[self.root].copy()}
-        for bone, s, d in zip(self.bones, scale, self.d, strict=True):
-            posed[bone.child] = posed[bone.parent] + s * d
+        for bone, s, q, d in zip(self.bones, scale, turn, self.d, strict=True):
+            posed[bone.child] = posed[bone.parent] + s * (q @ d)
         return posed
 
     def axes(self) -> tuple[Array, Array]:
@@ -627,12 +628,35 @@ class TargetSkeleton:
     r: Array  # R_j
     width: float  # W of the input
     target_width: float  # W'
+    q: Array  # Q_j (B x 3 x 3): the lifted neck and head turn, the other bones do not
 
 
 def sd_head(skeleton: Skeleton) -> float:
     """head_proportion 0: 2.5, or the input's own / 2 when that is lower, at least 1.2."""
     s = chain_sums(skeleton)
     return max(1.2, min(2.5, (s.head + s.body + s.feet) / s.head / 2.0))
+
+
+def rotation(axis_angle: Array) -> Array:
+    """Rodrigues: the turn by |v| about v."""
+    angle = float(np.linalg.norm(axis_angle))
+    if angle == 0:
+        return np.eye(3)
+    x, y, z = axis_angle / angle
+    cross = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    return np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
+
+
+def neck_turns(skeleton: Skeleton, neck_lift: Array) -> Array:
+    """Q_j: the lift's turn for the bone ending at the head's start and every bone beyond it."""
+    q = np.tile(np.eye(3), (len(skeleton.bones), 1, 1))
+    head_start = skeleton.bones[skeleton.head].parent
+    lifted: set[str] = set()
+    for j, bone in enumerate(skeleton.bones):
+        if bone.child == head_start or bone.parent in lifted:
+            q[j] = rotation(neck_lift)
+            lifted.add(bone.child)
+    return q
 
 
 def target_skeleton(
@@ -642,9 +666,11 @@ def target_skeleton(
     body_to_feet_proportion: float,
     body_width_proportion: float,
     grounded_head: float = 0.0,
+    neck_lift: Array | None = None,
 ) -> TargetSkeleton:
-    """Eq. 1 and the group scales: J' with root fixed, J'[b_j] = J'[a_j] + k_j d_j.
-    `grounded_head`: the rho_H that head 0 stands for on a quadruped (grounded_sd_head)."""
+    """Eq. 1 and the group scales: J' with root fixed, J'[b_j] = J'[a_j] + k_j Q_j d_j.
+    `grounded_head`: the rho_H that head 0 stands for on a quadruped, `neck_lift` the turn
+    (axis times angle) of its neck and head (grounded_sd_head)."""
     s = chain_sums(skeleton)
     rho_h = head_proportion or grounded_head or sd_head(skeleton)
     rho_bf = body_to_feet_proportion or s.body / s.feet
@@ -673,46 +699,70 @@ def target_skeleton(
     r = np.where(skeleton.labels == "H", 1.0, np.minimum(target_width / width, 2.0 * k))
     # Stubby limbs: hardly thinner for their length than the input's (R_j >= 0.8 k_j).
     r = np.where(skeleton.limb, np.maximum(r, np.minimum(1.0, STUBBY_LIMB * k)), r)
-    return TargetSkeleton(skeleton.with_joints(skeleton.pose(k)), k, r, width, target_width)
+    q = neck_turns(skeleton, np.zeros(3) if neck_lift is None else neck_lift)
+    return TargetSkeleton(skeleton.with_joints(skeleton.pose(k, q)), k, r, width, target_width, q)
 
 
 def grounded_sd_head(
     vertices: Array, skeleton: Skeleton, dominant: IntArray, width: float, params: Parameters
-) -> float:
-    """A quadruped's head 0: the lowest rho_H from the SD head to the input's own (on a grid of
-    65) at which the head, moved with its joint, clears the lowest paw's ground by 0.3 of
-    its height, or half the input's clearance when that is less."""
+) -> tuple[float, Array]:
+    """A quadruped's head 0, as (rho_H, neck lift): the head must clear the lowest paw's
+    ground by 0.3 of its height, or half the input's clearance when that is less. First the
+    smallest lift of the neck (0 to 45 degrees in 8 steps, about the lateral axis that turns
+    the pelvis-to-neck direction up) that does it at the SD head, where the SD head's legs keep
+    at least 0.3 of their length; otherwise the lowest rho_H from the SD head to the input's
+    own (a grid of 65) at which the head, moved with its joint, does."""
     plain = sd_head(skeleton)
     s = chain_sums(skeleton)
     own = (s.head + s.body + s.feet) / s.head
     up, _ = skeleton.axes()
     heights = vertices @ up
-    head = heights[dominant == skeleton.head]
+    head = vertices[dominant == skeleton.head]
+    none = np.zeros(3)
     if skeleton.template != "quadruped" or len(head) == 0 or not own > plain:
-        return plain
+        return plain, none
     ground = heights.min()
-    wanted = min(0.3 * (head.max() - head.min()), 0.5 * (head.min() - ground))
+    wanted = min(0.3 * np.ptp(head @ up), 0.5 * ((head @ up).min() - ground))
     if not wanted > 0:
-        return plain
+        return plain, none
     paws = [
         b.child
         for b in skeleton.bones
         if b.label in ("F", "A") and b.child not in {other.parent for other in skeleton.bones}
     ]
     head_joint = skeleton.bones[skeleton.head].parent
-    for rho in plain + (own - plain) * np.arange(65) / 64:
-        posed = target_skeleton(
+    (neck,) = (b for b in skeleton.bones if b.child == head_joint)
+    forward = skeleton.joints[neck.parent] - skeleton.joints[skeleton.root]
+    forward = forward - (forward @ up) * up
+    lateral = np.cross(forward, up) / np.linalg.norm(np.cross(forward, up))
+
+    def target(rho: float, lift: Array) -> TargetSkeleton:
+        return target_skeleton(
             skeleton,
             width,
             0.0,
             params.body_to_feet_proportion,
             params.body_width_proportion,
             rho,
-        ).skeleton.joints
-        rise = {j: (posed[j] - skeleton.joints[j]) @ up for j in [head_joint, *paws]}
-        if head.min() + rise[head_joint] - (ground + min(rise[p] for p in paws)) >= wanted:
-            return float(rho)
-    return own
+            lift,
+        )
+
+    def clears(rho: float, lift: Array) -> bool:
+        t = target(rho, lift)
+        posed = t.skeleton.joints
+        ground_rise = min((posed[p] - skeleton.joints[p]) @ up for p in paws)
+        turned = (head - skeleton.joints[head_joint]) @ t.q[skeleton.head].T + posed[head_joint]
+        return (turned @ up).min() - (ground + ground_rise) >= wanted
+
+    legs = chain_sums(target(plain, none).skeleton).feet / s.feet
+    if legs >= 0.3:
+        for angle in np.pi / 4 * np.arange(9) / 8:
+            if clears(plain, angle * lateral):
+                return plain, angle * lateral
+    for rho in plain + (own - plain) * np.arange(65) / 64:
+        if clears(rho, none):
+            return float(rho), none
+    return own, none
 
 
 # --------------------------------------------------------------------------------------------
@@ -752,9 +802,12 @@ def along_bone(t: Array, k: Array, stretch: float, intervals: Intervals) -> Arra
     return k * (t + stretch * (np.clip(t, t_a, t_b) - t_a))
 
 
-def posed_joints(skeleton: Skeleton, k: Array, stretch: float, intervals: Intervals) -> Skeleton:
-    """J'': root fixed, J''[b_j] = J''[a_j] + along_j(1) d_j."""
-    return skeleton.with_joints(skeleton.pose(along_bone(np.ones_like(k), k, stretch, intervals)))
+def posed_joints(
+    skeleton: Skeleton, k: Array, stretch: float, intervals: Intervals, q: Array
+) -> Skeleton:
+    """J'': root fixed, J''[b_j] = J''[a_j] + along_j(1) Q_j d_j."""
+    along = along_bone(np.ones_like(k), k, stretch, intervals)
+    return skeleton.with_joints(skeleton.pose(along, q))
 
 
 # --------------------------------------------------------------------------------------------
@@ -772,6 +825,7 @@ class Deformation:
     r: Array
     stretch: float
     intervals: Intervals
+    q: Array  # Q_j
 
 
 def past_joint(t: Array, offsets: Array, skeleton: Skeleton) -> Array:
@@ -786,15 +840,14 @@ def past_joint(t: Array, offsets: Array, skeleton: Skeleton) -> Array:
 
 
 def bone_targets(binding: Binding, deform: Deformation, offsets: Array) -> Array:
-    """target_j(o) = a''_j + along_j(t_j + past) d_j + R_j (o - past d_j) (n x B x 3)."""
+    """target_j(o) = a''_j + Q_j (along_j(t_j + past) d_j + R_j (o - past d_j)) (n x B x 3)."""
     d = deform.skeleton.d
     past = past_joint(binding.t, offsets, deform.skeleton)
     along = along_bone(binding.t + past, deform.k, deform.stretch, deform.intervals)
-    return (
-        deform.posed.a[None]
-        + along[..., None] * d[None]
-        + deform.r[None, :, None] * (offsets - past[..., None] * d[None])
+    local = along[..., None] * d[None] + deform.r[None, :, None] * (
+        offsets - past[..., None] * d[None]
     )
+    return deform.posed.a[None] + np.einsum("bkl,nbl->nbk", deform.q, local)
 
 
 def blend(binding: Binding, targets: Array) -> Array:
@@ -814,8 +867,9 @@ def head_sphere_targets(vertices: Array, binding: Binding, deform: Deformation) 
     sphere = binding.head_sphere
     rel = vertices - sphere.center
     dist = np.linalg.norm(rel, axis=1)
-    shift = deform.posed.a[head] - deform.skeleton.a[head]
-    on_sphere = sphere.center + shift + rel * (sphere.radius / np.where(dist > 0, dist, 1))[:, None]
+    q = deform.q[head]
+    center = deform.posed.a[head] + q @ (sphere.center - deform.skeleton.a[head])
+    on_sphere = center + (rel * (sphere.radius / np.where(dist > 0, dist, 1))[:, None]) @ q.T
     targets[:, head] = np.where((dist > 0)[:, None], on_sphere, targets[:, head])
     return blend(binding, targets)
 
@@ -966,9 +1020,9 @@ def stylize(
         weights = bone_heat_weights(vertices, faces, skeleton)
     binding = bind(vertices, faces, skeleton, weights, marked_faces, params.head_radius)
     width = body_width(vertices, skeleton, binding.dominant)
-    grounded = 0.0
+    grounded, neck_lift = 0.0, np.zeros(3)
     if skeleton.template == "quadruped" and not params.head_proportion:
-        grounded = grounded_sd_head(vertices, skeleton, binding.dominant, width, params)
+        grounded, neck_lift = grounded_sd_head(vertices, skeleton, binding.dominant, width, params)
     target = target_skeleton(
         skeleton,
         width,
@@ -976,15 +1030,17 @@ def stylize(
         params.body_to_feet_proportion,
         params.body_width_proportion,
         grounded,
+        neck_lift,
     )
     intervals = signature_intervals(binding)
     deform = Deformation(
         skeleton,
-        posed_joints(skeleton, target.k, params.stretch_factor, intervals),
+        posed_joints(skeleton, target.k, params.stretch_factor, intervals, target.q),
         target.k,
         target.r,
         params.stretch_factor,
         intervals,
+        target.q,
     )
     targets = {
         "proportion": proportion_targets(binding, deform),
@@ -999,6 +1055,7 @@ def stylize(
     measured_out = measure(out, skeleton, binding.dominant)
     report = {
         "head_proportion": achieved[0],
+        "neck_lift_degrees": float(np.degrees(np.linalg.norm(neck_lift))),
         "body_to_feet_proportion": achieved[1],
         "body_width_proportion": achieved[2],
         "input_head_proportion": original[0],

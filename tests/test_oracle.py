@@ -18,6 +18,7 @@ import pytest
 import reference_sd as ref
 import sdstylize
 from sdstylize import marks as mark_tools
+from sdstylize import procedural
 
 TOLERANCE = 1e-6  # max |plugin - oracle| / bounding-box diagonal
 
@@ -132,6 +133,7 @@ def compare(character: Character, marks: bool, **params: float) -> float:
     assert report["inverted_faces"] == expected["inverted_faces"]
     assert report["marked_vertices"] == expected["marked_vertices"] == result.binding.marked.sum()
     assert report["relative_residual"] < 1e-10
+    assert report["neck_lift_degrees"] == pytest.approx(expected["neck_lift_degrees"], abs=1e-9)
     difference = relative_difference(character, out, result.vertices)
     assert difference <= TOLERANCE, f"max |plugin - oracle| / diagonal = {difference:.3e}"
     for name in (
@@ -425,11 +427,29 @@ def test_a_drooping_quadruped_head_is_grounded(tmp_path: Path) -> None:
     skeleton = ref.Skeleton.from_file(saved)
     dominant = ref.bone_heat_weights(vertices, faces, skeleton).argmax(axis=1)
     width = ref.body_width(vertices, skeleton, dominant)
-    grounded = ref.grounded_sd_head(vertices, skeleton, dominant, width, ref.Parameters())
+    grounded, lift = ref.grounded_sd_head(vertices, skeleton, dominant, width, ref.Parameters())
     assert grounded > ref.sd_head(skeleton) + 0.1
+    assert np.linalg.norm(lift) == 0 and report["neck_lift_degrees"] == 0
     assert report["head_proportion"] == pytest.approx(grounded, rel=1e-9)
     up, _ = skeleton.axes()
     head = dominant == skeleton.head
     height = np.ptp(after @ up)
     clearance = (after[head] @ up).min() - (after @ up).min()
     assert clearance > 0.1 * np.ptp(after[head] @ up), (clearance, height)
+
+
+def test_a_hung_head_is_lifted_at_the_neck(tmp_path: Path) -> None:
+    """A dog whose head hangs forward and down: at its SD head (legs at 0.5 of their length)
+    the head would touch the ground, and the neck is lifted by the smallest of the oracle's
+    angles that clears it. The whole output is the oracle's, the turned neck and head
+    included."""
+    procedural.quadruped(target_vertices=4000, head_hung=True).save(tmp_path, "hung")
+    character = _character(tmp_path, "hung", head_radius=0.0)
+    skeleton = character.skeleton
+    dominant = character.weights.argmax(axis=1)
+    width = ref.body_width(character.vertices, skeleton, dominant)
+    params = ref.Parameters().as_float32()
+    grounded, lift = ref.grounded_sd_head(character.vertices, skeleton, dominant, width, params)
+    assert grounded == pytest.approx(ref.sd_head(skeleton), rel=1e-12)
+    assert np.degrees(np.linalg.norm(lift)) > 0
+    assert compare(character, marks=False) <= TOLERANCE

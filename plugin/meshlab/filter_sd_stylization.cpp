@@ -85,8 +85,11 @@ Matrix44m bone_transform(const sds::Skeleton& input, const sds::Skeleton& target
                          const sds::TargetSkeleton& scales, int j) {
   const Eigen::Vector3d a = input.a(j), d = (input.b(j) - input.a(j)).normalized();
   const Eigen::Matrix3d along = d * d.transpose();
-  const Eigen::Matrix3d linear = scales.length_scale[j] * along +
-                                 scales.width_scale[j] * (Eigen::Matrix3d::Identity() - along);
+  const Eigen::Matrix3d turn =
+      scales.rotation.empty() ? Eigen::Matrix3d::Identity() : scales.rotation[j];
+  const Eigen::Matrix3d linear =
+      turn * (scales.length_scale[j] * along +
+              scales.width_scale[j] * (Eigen::Matrix3d::Identity() - along));
   const Eigen::Vector3d offset = target.a(j) - linear * a;
   Matrix44m m;
   m.SetIdentity();
@@ -450,8 +453,13 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       a.head(), r.measured_output.head(), r.measured_input.head(), stylizer.marked_vertex_count(),
       r.inverted_faces, reuse ? "re-solved" : "solved",
       reuse ? r.times.solve : r.times.weights + r.times.assembly + r.times.factor + r.times.solve);
+  if (r.neck_lift > 0)
+    log("SD Stylization: the head hangs low: its neck is lifted by %.0f degrees to hold it off "
+        "the ground on short legs",
+        r.neck_lift * 180.0 / M_PI);
   std::map<std::string, QVariant> report = {
       {"head_proportion", a.head()},
+      {"neck_lift_degrees", r.neck_lift * 180.0 / M_PI},
       {"body_to_feet_proportion", a.body_to_feet()},
       {"body_width_proportion", a.body_width_ratio()},
       {"input_head_proportion", r.input_proportions.head()},

@@ -185,8 +185,9 @@ TEST(TargetSkeleton, RefusesOutOfRangeProportions) {
 
 namespace {
 
-/// A dog-like quadruped (y up, facing +z), its head bone from the skull back to the snout.
-Skeleton quadruped_skeleton(const Eigen::Vector3d& head_drop) {
+/// A dog-like quadruped (y up, facing +z), its head bone from the skull back to the snout,
+/// `head_length` times as long as the dog's.
+Skeleton quadruped_skeleton(const Eigen::Vector3d& head_drop, double head_length = 1.0) {
   const SkeletonTemplate& t = quadruped_template();
   std::map<std::string, Eigen::Vector3d> p = {
       {"pelvis", {0, 0.6, -0.4}},        {"spine", {0, 0.62, 0}},
@@ -201,6 +202,7 @@ Skeleton quadruped_skeleton(const Eigen::Vector3d& head_drop) {
     Eigen::Vector3d left = p.at(std::string("l_") + side);
     p[std::string("r_") + side] = {-left.x(), left.y(), left.z()};
   }
+  p["snout"] = p["head"] + head_length * (p["snout"] - p["head"]);
   p["head"] += head_drop;
   p["snout"] += head_drop;
   Skeleton s;
@@ -220,6 +222,31 @@ Vertices head_box(const Skeleton& s) {
   return V;
 }
 
+/// The lowest point along up of the head box's corners (the head vertices of head_box),
+/// carried by the target skeleton: moved with the head joint and turned with the neck.
+double lowest_head_point(const Skeleton& in, const TargetSkeleton& t, const Vertices& V) {
+  const int H = in.layout->head_bone;
+  double low = 1e9;
+  for (int i = 0; i < 8; ++i)
+    low = std::min(low, (t.skeleton.a(H) + t.rotation[H] * (V.row(i).transpose() - in.a(H))).y());
+  return low;
+}
+
+/// The lowest paw's rise.
+double ground_rise(const Skeleton& in, const TargetSkeleton& t) {
+  double rise = 1e9;
+  for (const char* paw : {"l_front_paw", "l_hind_paw"}) {
+    const int j = in.layout->joint_index(paw);
+    rise = std::min(rise, t.skeleton.joints(j, 1) - in.joints(j, 1));
+  }
+  return rise;
+}
+
+double wanted_clearance(const Vertices& V) {
+  const double low = V.topRows(8).col(1).minCoeff(), high = V.topRows(8).col(1).maxCoeff();
+  return std::min(kQuadrupedHeadClearance * (high - low), 0.5 * low);  // the ground is y = 0
+}
+
 }  // namespace
 
 TEST(TargetSkeleton, AQuadrupedsSdHeadStaysOffTheGround) {
@@ -229,37 +256,71 @@ TEST(TargetSkeleton, AQuadrupedsSdHeadStaysOffTheGround) {
   // Held high, the head clears the ground at the plain SD head.
   const Skeleton high = quadruped_skeleton({0, 0.5, 0});
   const double plain = sd_head_proportion(skeleton_proportions(high, 0.2).head());
-  EXPECT_DOUBLE_EQ(grounded_sd_head_proportion(high, p, 0.2, head_box(high), head, up), plain);
-  // Hung low, shorter legs would sink it: the legs keep the length that leaves 0.3 of
-  // the head's height (or half its input clearance) under it, and the trunk still shrinks as
-  // the plain SD head asks.
-  const Skeleton low = quadruped_skeleton({0, -0.35, 0});
+  const GroundedHead held = grounded_sd_head(high, p, 0.2, head_box(high), head, up);
+  EXPECT_DOUBLE_EQ(held.proportion, plain);
+  EXPECT_EQ(held.neck_lift.norm(), 0.0);
+  // Hung low, shorter legs would sink it. With a long head (rho_H 3.0) the plain SD head's
+  // legs keep 0.25 of their length, too short to lift the neck on: the legs keep the length
+  // that leaves 0.3 of the head's height (or half its input clearance) under it, and the trunk
+  // still shrinks as the plain SD head asks.
+  const Skeleton low = quadruped_skeleton({0, -0.35, 0}, 1.25);
   const Vertices V = head_box(low);
   const double in = skeleton_proportions(low, 0.2).head();
-  const double rho = grounded_sd_head_proportion(low, p, 0.2, V, head, up);
+  ASSERT_NEAR(in, 3.0, 0.05);
+  const GroundedHead legs = grounded_sd_head(low, p, 0.2, V, head, up);
+  const double rho = legs.proportion;
   const double sd = sd_head_proportion(in);
-  const double low_point = V.topRows(8).col(1).minCoeff();
-  const double wanted = std::min(
-      kQuadrupedHeadClearance * (V.topRows(8).col(1).maxCoeff() - low_point), 0.5 * low_point);
+  EXPECT_EQ(legs.neck_lift.norm(), 0.0);
   ASSERT_GT(rho, sd + 0.05);
   ASSERT_LT(rho, in);
-  auto clearance = [&](double r) {
-    const TargetSkeleton t = target_skeleton(low, p, 0.2, r);
-    const int H = low.layout->head_bone;
-    const Eigen::Vector3d rise = t.skeleton.a(H) - low.a(H);
-    double ground = 1e9;
-    for (const char* paw : {"l_front_paw", "l_hind_paw"}) {
-      const int j = low.layout->joint_index(paw);
-      ground = std::min(ground, (t.skeleton.joints.row(j) - low.joints.row(j)).dot(up));
-    }
-    return low_point + rise.y() - ground;
+  auto clearance = [&](const TargetSkeleton& t) {
+    return lowest_head_point(low, t, V) - ground_rise(low, t);
   };
-  EXPECT_GE(clearance(rho), wanted - 1e-12);
-  EXPECT_LT(clearance(rho - (in - sd) / 64), wanted);
+  EXPECT_GE(clearance(target_skeleton(low, p, 0.2, rho)), wanted_clearance(V) - 1e-12);
+  EXPECT_LT(clearance(target_skeleton(low, p, 0.2, rho - (in - sd) / 64)), wanted_clearance(V));
   const TargetSkeleton grounded = target_skeleton(low, p, 0.2, rho);
   const TargetSkeleton plain_low = target_skeleton(low, p, 0.2);
   const int spine = low.layout->bone_index("spine_lower");
   const int thigh = low.layout->bone_index("l_thigh");
   EXPECT_NEAR(grounded.length_scale[spine], plain_low.length_scale[spine], 1e-12);
   EXPECT_GT(grounded.length_scale[thigh], plain_low.length_scale[thigh]);
+}
+
+TEST(TargetSkeleton, AQuadrupedsLowHeadIsLiftedAtTheNeckOnShortLegs) {
+  const Eigen::Vector3d up(0, 1, 0);
+  const std::vector<int> head = {0, 1, 2, 3, 4, 5, 6, 7};
+  const Proportions p{0.0, 0.0, 0.8};
+  // A shorter head (rho_H 4.5): the plain SD head's legs keep 0.43 of their length, and the
+  // neck, turned up, holds the head off the ground on them.
+  const Skeleton low = quadruped_skeleton({0, -0.35, 0}, 0.72);
+  const Vertices V = head_box(low);
+  const double in = skeleton_proportions(low, 0.2).head();
+  ASSERT_NEAR(in, 4.5, 0.05);
+  const GroundedHead lifted = grounded_sd_head(low, p, 0.2, V, head, up);
+  EXPECT_DOUBLE_EQ(lifted.proportion, sd_head_proportion(in));
+  const double angle = lifted.neck_lift.norm(), step = kMaxNeckLift / 8;
+  ASSERT_GT(angle, 0.0);
+  EXPECT_NEAR(std::remainder(angle, step), 0.0, 1e-12);
+  // About the body's lateral axis (x), turning the snout up: the smallest angle of the grid.
+  EXPECT_NEAR(std::abs(lifted.neck_lift.normalized().x()), 1.0, 1e-12);
+  auto clearance = [&](double a) {
+    const TargetSkeleton t =
+        target_skeleton(low, p, 0.2, lifted.proportion, a / angle * lifted.neck_lift);
+    return lowest_head_point(low, t, V) - ground_rise(low, t);
+  };
+  EXPECT_GE(clearance(angle), wanted_clearance(V) - 1e-12);
+  EXPECT_LT(clearance(angle - step), wanted_clearance(V));
+  const TargetSkeleton t = target_skeleton(low, p, 0.2, lifted.proportion, lifted.neck_lift);
+  const int snout = low.layout->joint_index("snout"), neck = low.layout->bone_index("neck");
+  EXPECT_GT(t.skeleton.joints(snout, 1) - t.skeleton.a(neck).y(),
+            low.joints(snout, 1) - low.a(neck).y());
+  // The neck and head turn; no other bone does, and every bone keeps its length scale.
+  const TargetSkeleton straight = target_skeleton(low, p, 0.2, lifted.proportion);
+  for (int j = 0; j < low.layout->bone_count(); ++j) {
+    const bool turns = j == neck || j == low.layout->head_bone;
+    EXPECT_EQ(t.rotation[j].isIdentity(1e-12), !turns) << low.layout->bones[j].name;
+    EXPECT_NEAR(t.length_scale[j], straight.length_scale[j], 1e-12);
+    EXPECT_NEAR((t.skeleton.b(j) - t.skeleton.a(j)).norm(),
+                (straight.skeleton.b(j) - straight.skeleton.a(j)).norm(), 1e-12);
+  }
 }

@@ -156,7 +156,8 @@ TEST(EnergyTerms, IdentityTargetSkeletonGivesBackTheMesh) {
   const Rig rig =
       bind_rig(limb.mesh.V, limb.skeleton,
                bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
-  TargetSkeleton same{limb.skeleton, Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(2), {}};
+  TargetSkeleton same{
+      limb.skeleton, Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(2), {}, 0.0, {}};
   const std::vector<char> none(limb.mesh.V.rows(), 0);
   const MarkedBones marks = marked_bones(rig, none);
   const PosedBones pose = pose_bones(rig, same, marks, 1.0);
@@ -169,6 +170,30 @@ TEST(EnergyTerms, IdentityTargetSkeletonGivesBackTheMesh) {
     }
 }
 
+TEST(EnergyTerms, TurningEveryBoneTurnsTheLimbRigidly) {
+  // Q on both bones, lengths and widths kept: Eq. 3's targets are the mesh turned by Q about
+  // the root, whatever the weights, and the limb term's capsule turns with it.
+  Limb limb;
+  const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
+  const Rig rig =
+      bind_rig(limb.mesh.V, limb.skeleton,
+               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 2, 0).normalized()).matrix();
+  TargetSkeleton turned{limb.skeleton, Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(2), {}, 0.0,
+                        {Q, Q}};
+  turned.skeleton.joints = (limb.skeleton.joints * Q.transpose()).eval();
+  const std::vector<char> none(limb.mesh.V.rows(), 0);
+  const PosedBones pose = pose_bones(rig, turned, marked_bones(rig, none), 0.0);
+  const Vertices expected = limb.mesh.V * Q.transpose();
+  EXPECT_NEAR((pose.skeleton.joints - turned.skeleton.joints).cwiseAbs().maxCoeff(), 0, 1e-12);
+  EXPECT_NEAR((body_proportion_targets(rig, pose) - expected).cwiseAbs().maxCoeff(), 0, 1e-12);
+  const Vertices capsule = limb_capsule_targets(rig, pose);
+  for (Eigen::Index i = 0; i < limb.mesh.V.rows(); ++i)
+    if (std::abs(limb.mesh.V(i, 2) - 0.5) < 0.2 || std::abs(limb.mesh.V(i, 2) - 1.5) < 0.2) {
+      EXPECT_NEAR((capsule.row(i) - expected.row(i)).norm(), 0.0, 0.01);
+    }
+}
+
 TEST(EnergyTerms, ScalingTheBonesScalesTheLimb) {
   Limb limb(6.0);
   const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
@@ -177,16 +202,24 @@ TEST(EnergyTerms, ScalingTheBonesScalesTheLimb) {
                bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
   const std::vector<char> none(limb.mesh.V.rows(), 0);
   // Same length and width scale 0.5: Eq. 3 is the uniform scaling about the root, everywhere.
-  TargetSkeleton half{
-      limb.skeleton, Eigen::VectorXd::Constant(2, 0.5), Eigen::VectorXd::Constant(2, 0.5), {}};
+  TargetSkeleton half{limb.skeleton,
+                      Eigen::VectorXd::Constant(2, 0.5),
+                      Eigen::VectorXd::Constant(2, 0.5),
+                      {},
+                      0.0,
+                      {}};
   half.skeleton.joints *= 0.5;
   const Vertices T =
       body_proportion_targets(rig, pose_bones(rig, half, marked_bones(rig, none), 0.0));
   EXPECT_NEAR((T - 0.5 * limb.mesh.V).cwiseAbs().maxCoeff(), 0.0, 1e-12);
   // Length 0.5, width 0.8: (x, y, z) -> (0.8x, 0.8y, z/2) where a vertex is bound to one bone
   // and projects inside it.
-  TargetSkeleton thin{
-      limb.skeleton, Eigen::VectorXd::Constant(2, 0.5), Eigen::VectorXd::Constant(2, 0.8), {}};
+  TargetSkeleton thin{limb.skeleton,
+                      Eigen::VectorXd::Constant(2, 0.5),
+                      Eigen::VectorXd::Constant(2, 0.8),
+                      {},
+                      0.0,
+                      {}};
   thin.skeleton.joints *= 0.5;
   const Vertices U =
       body_proportion_targets(rig, pose_bones(rig, thin, marked_bones(rig, none), 0.0));
@@ -219,7 +252,7 @@ TEST(EnergyTerms, StretchLengthensTheMarkedIntervalMonotonically) {
 
   // The usual SD case: the bone shrinks (k = 0.257, the prototype's camel neck).
   TargetSkeleton shrink{
-      limb.skeleton, Eigen::VectorXd::Constant(2, 0.257), Eigen::VectorXd::Ones(2), {}};
+      limb.skeleton, Eigen::VectorXd::Constant(2, 0.257), Eigen::VectorXd::Ones(2), {}, 0.0, {}};
   double previous_ratio = 0;
   for (double S : {0.0, 0.5, 1.0, 2.0}) {
     const PosedBones pose = pose_bones(rig, shrink, marks, S);
@@ -261,7 +294,8 @@ TEST(EnergyTerms, EnlargePushesMarksAwayFromTheirBone) {
   const MarkedBones marks = marked_bones(rig, marked);
   EXPECT_NEAR(marks.d_min[1], 0.3, 1e-3);
   EXPECT_NEAR(marks.d_max[1], 0.45, 1e-3);
-  TargetSkeleton same{limb.skeleton, Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(2), {}};
+  TargetSkeleton same{
+      limb.skeleton, Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(2), {}, 0.0, {}};
   const PosedBones pose = pose_bones(rig, same, marks, 0.0);
   const Vertices base = signature_targets(rig, pose, marks, marked, 0.0);
   const Vertices big = signature_targets(rig, pose, marks, marked, 0.5);

@@ -199,11 +199,14 @@ def quadruped(
     leg_length: float = 1.0,
     tail: bool = True,
     target_vertices: int = 8000,
+    head_hung: bool = False,
 ) -> Character:
     """A dog-like quadruped about 1.5 long and 0.9 tall, with droopy ears.
 
     The factors, each within [0.5, 2], scale the neck and the legs. Without a tail it still
-    gets a short stub, so that every joint of the template exists.
+    gets a short stub, so that every joint of the template exists. A hung head (a grazing
+    animal's, a rhino's) hangs forward and down from the chest, its chin a head's height
+    above the ground.
     """
     _check_factors(neck_length=neck_length, leg_length=leg_length)
     design = _Design(
@@ -240,7 +243,8 @@ def quadruped(
         l_hind_paw=(0.12, paw_y, -0.32),
     )
     joints = design.joints
-    joints["head"] = joints["chest"] + neck_length * np.array([0.0, 0.2, 0.14])
+    neck = (0.0, -0.3, 0.2) if head_hung else (0.0, 0.2, 0.14)
+    joints["head"] = joints["chest"] + neck_length * np.array(neck)
     joints["tail_tip"] = joints["pelvis"] + ((0.0, 0.2, -0.3) if tail else (0.0, 0.04, -0.17))
     skull = design.head_center = joints["head"] + (0.0, 0.03, 0.07)
     joints["snout"] = skull + (0.0, -0.03, 0.2)

@@ -24,8 +24,9 @@ Eigen::Vector3d bone_target(const PosedBones& pose, const Rig& rig, int j, doubl
                             const Eigen::Vector3d& offset) {
   const Eigen::Vector3d& axis = pose.axis[j];
   const double past = (t >= 1.0 && rig.free_end[j]) ? 0.0 : offset.dot(axis) / axis.squaredNorm();
-  return Eigen::Vector3d(pose.skeleton.a(j)) + pose.along(j, t + past) * axis +
-         pose.width_scale[j] * (offset - past * axis);
+  return Eigen::Vector3d(pose.skeleton.a(j)) +
+         pose.rotation[j] *
+             (pose.along(j, t + past) * axis + pose.width_scale[j] * (offset - past * axis));
 }
 
 /// Sum over the bones of vertex i of w_j * target_j, where `reshape(j, t, offset)` gives the
@@ -85,6 +86,8 @@ PosedBones pose_bones(const Rig& rig, const TargetSkeleton& target, const Marked
   PosedBones pose;
   pose.length_scale = target.length_scale;
   pose.width_scale = target.width_scale;
+  pose.rotation = target.rotation;
+  pose.rotation.resize(t.bone_count(), Eigen::Matrix3d::Identity());
   pose.t_begin = marks.t_begin;
   pose.t_end = marks.t_end;
   pose.stretch = stretch;
@@ -94,7 +97,8 @@ PosedBones pose_bones(const Rig& rig, const TargetSkeleton& target, const Marked
     pose.axis[j] = s.b(j) - s.a(j);
     const BoneSpec& bone = t.bones[j];
     pose.skeleton.joints.row(bone.to) =
-        pose.skeleton.joints.row(bone.from) + pose.along(j, 1.0) * pose.axis[j].transpose();
+        pose.skeleton.joints.row(bone.from) +
+        pose.along(j, 1.0) * (pose.rotation[j] * pose.axis[j]).transpose();
   }
   return pose;
 }
@@ -112,8 +116,8 @@ Vertices head_sphere_targets(const Vertices& V, const Rig& rig, const PosedBones
   const int n = static_cast<int>(rig.weights.rows());
   const int H = rig.skeleton.layout->head_bone;
   // The sphere's centre moves with the head bone's start joint (Eq. 6: a'_H + (o - a_H)).
-  const Eigen::Vector3d center =
-      Eigen::Vector3d(pose.skeleton.a(H)) + (rig.head_center - rig.skeleton.a(H));
+  const Eigen::Vector3d center = Eigen::Vector3d(pose.skeleton.a(H)) +
+                                 pose.rotation[H] * (rig.head_center - rig.skeleton.a(H));
   Vertices T = Vertices::Zero(n, 3);
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
@@ -126,7 +130,7 @@ Vertices head_sphere_targets(const Vertices& V, const Rig& rig, const PosedBones
       const Eigen::Vector3d from_center = v - rig.head_center;
       const double dist = from_center.norm();
       if (j == H && dist > 0)
-        sum += it.value() * (center + from_center * (rig.head_radius / dist));
+        sum += it.value() * (center + pose.rotation[H] * from_center * (rig.head_radius / dist));
       else
         sum += it.value() * bone_target(pose, rig, j, rig.bone_t[k], rig.bone_offset[k]);
     }

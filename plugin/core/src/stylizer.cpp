@@ -265,12 +265,14 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   Stopwatch clock;
   check_emphasis(p.stretch, p.enlarge);
   StylizeResult r;
-  const double sd_head =
+  const GroundedHead grounded =
       setup_.skeleton.layout->name == "quadruped" && p.proportions.head == 0.0
-          ? grounded_sd_head_proportion(setup_.skeleton, p.proportions, body_width_, setup_.V,
-                                        head_bound_, axes_.up)
-          : 0.0;
-  r.target = target_skeleton(setup_.skeleton, p.proportions, body_width_, sd_head);
+          ? grounded_sd_head(setup_.skeleton, p.proportions, body_width_, setup_.V, head_bound_,
+                             axes_.up)
+          : GroundedHead{};
+  r.target = target_skeleton(setup_.skeleton, p.proportions, body_width_, grounded.proportion,
+                             grounded.neck_lift);
+  r.neck_lift = grounded.neck_lift.norm();
   r.input_proportions = skeleton_proportions(setup_.skeleton, body_width_);
   const PosedBones pose = pose_bones(rig_, r.target, marks_, p.stretch);
   r.posed = pose.skeleton;

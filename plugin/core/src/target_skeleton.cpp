@@ -61,7 +61,7 @@ double shoulder_width(const Skeleton& s) {
 }
 
 TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width,
-                               double sd_head) {
+                               double sd_head, const Eigen::Vector3d& neck_lift) {
   check_proportions(p);
   const SkeletonTemplate& t = *s.layout;
   const SkeletonProportions in = skeleton_proportions(s, body_width);
@@ -94,6 +94,18 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
   out.skeleton.joints = s.joints;
   out.length_scale.resize(t.bone_count());
   out.width_scale.resize(t.bone_count());
+  out.rotation.assign(t.bone_count(), Eigen::Matrix3d::Identity());
+  if (neck_lift.norm() > 0) {
+    const Eigen::Matrix3d lift =
+        Eigen::AngleAxisd(neck_lift.norm(), neck_lift.normalized()).toRotationMatrix();
+    // The neck and the head beyond it turn about the neck's start.
+    std::vector<char> lifted(t.joint_count(), 0);
+    for (int j = 0; j < t.bone_count(); ++j)
+      if (t.bones[j].to == t.bones[t.head_bone].from || lifted[t.bones[j].from]) {
+        out.rotation[j] = lift;
+        lifted[t.bones[j].to] = 1;
+      }
+  }
   for (int j = 0; j < t.bone_count(); ++j) {
     double group_scale = 1.0;
     switch (t.bones[j].label) {
@@ -120,19 +132,22 @@ TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double b
     const BoneSpec& bone = t.bones[j];
     out.skeleton.joints.row(bone.to) =
         out.skeleton.joints.row(bone.from) +
-        out.length_scale[j] * (s.joints.row(bone.to) - s.joints.row(bone.from));
+        out.length_scale[j] *
+            (out.rotation[j] * (s.joints.row(bone.to) - s.joints.row(bone.from)).transpose())
+                .transpose();
   }
   out.proportions = skeleton_proportions(out.skeleton, width_target);
   return out;
 }
 
-double grounded_sd_head_proportion(const Skeleton& s, const Proportions& p, double body_width,
-                                   const Vertices& V, const std::vector<int>& head_vertices,
-                                   const Eigen::Vector3d& up) {
+GroundedHead grounded_sd_head(const Skeleton& s, const Proportions& p, double body_width,
+                              const Vertices& V, const std::vector<int>& head_vertices,
+                              const Eigen::Vector3d& up) {
   const SkeletonTemplate& t = *s.layout;
   const double input = skeleton_proportions(s, body_width).head();
   const double sd = sd_head_proportion(input);
-  if (head_vertices.empty() || !(input > sd)) return sd;
+  GroundedHead plain{sd, Eigen::Vector3d::Zero()};
+  if (head_vertices.empty() || !(input > sd)) return plain;
   double ground = std::numeric_limits<double>::infinity();
   double head_low = std::numeric_limits<double>::infinity();
   double head_high = -std::numeric_limits<double>::infinity();
@@ -145,7 +160,7 @@ double grounded_sd_head_proportion(const Skeleton& s, const Proportions& p, doub
   // where the input's head hangs lower.
   const double wanted =
       std::min(kQuadrupedHeadClearance * (head_high - head_low), 0.5 * (head_low - ground));
-  if (!(wanted > 0)) return sd;
+  if (!(wanted > 0)) return plain;
 
   std::vector<int> paws;  // the legs' free ends (a quadruped's fore legs are labelled hand)
   for (const BoneSpec& bone : t.bones)
@@ -154,20 +169,46 @@ double grounded_sd_head_proportion(const Skeleton& s, const Proportions& p, doub
                      [&](const BoneSpec& other) { return other.from == bone.to; }))
       paws.push_back(bone.to);
   const int head_joint = t.bones[t.head_bone].from;
-  auto clearance = [&](double rho) {
-    const Skeleton target = target_skeleton(s, p, body_width, rho).skeleton;
+  // The neck turns up about its start, in the plane of the spine (from the root, the pelvis).
+  int neck = -1;
+  for (int j = 0; j < t.bone_count(); ++j)
+    if (t.bones[j].to == head_joint) neck = j;
+  Eigen::Vector3d lateral = Eigen::Vector3d::Zero();
+  if (neck >= 0) {
+    Eigen::Vector3d forward = s.a(neck) - s.joints.row(t.bones[0].from).transpose();
+    forward -= forward.dot(up) * up;
+    if (forward.norm() > 0) lateral = forward.cross(up).normalized();
+  }
+  auto clearance = [&](double rho, double angle) {
+    const Eigen::Vector3d lift = angle * lateral;
+    const Skeleton target = target_skeleton(s, p, body_width, rho, lift).skeleton;
     auto rise = [&](int joint) { return (target.joints.row(joint) - s.joints.row(joint)).dot(up); };
     double ground_rise = std::numeric_limits<double>::infinity();
     for (int paw : paws) ground_rise = std::min(ground_rise, rise(paw));
-    return head_low + rise(head_joint) - (ground + ground_rise);
+    // The head turns with the neck: its lowest point along up, about the head joint.
+    const Eigen::Vector3d turned_up = Eigen::AngleAxisd(-angle, lateral).toRotationMatrix() * up;
+    const Eigen::Vector3d a = s.joints.row(head_joint).transpose();
+    double low = std::numeric_limits<double>::infinity();
+    for (int i : head_vertices) low = std::min(low, (V.row(i).transpose() - a).dot(turned_up));
+    return target.joints.row(head_joint).dot(up) + low - (ground + ground_rise);
   };
-  // Longer legs lift the head: the clearance grows with rho (a scan, in case the neck droops).
+  // A lifted neck holds the head up on the plain SD head's short legs, unless they are too
+  // short to hold up the body (a boar's, at 0.23 of their length, would vanish under it).
+  // Otherwise the neck stays and longer legs hold the head (a scan, in case the neck droops).
+  const double plain_legs = target_skeleton(s, p, body_width, sd).proportions.feet_sum /
+                            skeleton_proportions(s, body_width).feet_sum;
+  constexpr int kLiftSteps = 8;
+  if (lateral.norm() > 0 && plain_legs >= kMinLiftedLegs)
+    for (int step = 0; step <= kLiftSteps; ++step) {
+      const double angle = kMaxNeckLift * step / kLiftSteps;
+      if (clearance(sd, angle) >= wanted) return {sd, angle * lateral};
+    }
   constexpr int kSteps = 64;
   for (int step = 0; step <= kSteps; ++step) {
     const double rho = sd + (input - sd) * step / kSteps;
-    if (clearance(rho) >= wanted) return rho;
+    if (clearance(rho, 0.0) >= wanted) return {rho, Eigen::Vector3d::Zero()};
   }
-  return input;
+  return {input, Eigen::Vector3d::Zero()};
 }
 
 }  // namespace sds

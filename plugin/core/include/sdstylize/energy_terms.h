@@ -35,12 +35,13 @@ MarkedBones marked_bones(const Rig& rig, const std::vector<char>& marked);
 /// bone grows by k_j S (b^ - a^) and its children translate with it. S = 0, or no marks: this
 /// is exactly the Eq. 1 target skeleton.
 struct PosedBones {
-  Skeleton skeleton;                  // joints a''_j, b''_j
-  std::vector<Eigen::Vector3d> axis;  // b_j - a_j of the input skeleton
-  Eigen::VectorXd length_scale;       // k_j
-  Eigen::VectorXd width_scale;        // R_j
-  Eigen::VectorXd t_begin, t_end;     // marked interval per bone (empty interval: none)
-  double stretch = 0.0;               // S
+  Skeleton skeleton;                      // joints a''_j, b''_j
+  std::vector<Eigen::Vector3d> axis;      // b_j - a_j of the input skeleton
+  Eigen::VectorXd length_scale;           // k_j
+  Eigen::VectorXd width_scale;            // R_j
+  std::vector<Eigen::Matrix3d> rotation;  // Q_j (identity for every bone that does not turn)
+  Eigen::VectorXd t_begin, t_end;         // marked interval per bone (empty interval: none)
+  double stretch = 0.0;                   // S
 
   /// Eq. 3-4 and 11: target offset of parameter t along bone j, as a multiple of b_j - a_j
   /// (linear past the ends, for the part of a vertex beyond them).

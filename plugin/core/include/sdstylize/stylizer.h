@@ -91,6 +91,7 @@ struct StylizeResult {
   MeshProportions measured_input, measured_output;
   int inverted_faces = 0;        // folds left in the output (faces turned by over 90 degrees)
   int repaired_faces = 0;        // folds of the solve that the local repair removed
+  double neck_lift = 0;          // radians: a quadruped's low head lifted (grounded_sd_head)
   double relative_residual = 0;  // |A x - b| / |b| of the solve
   int cg_iterations = 0;         // iterations of the iterative solve (0: direct)
   PhaseTimes times;              // weights/assembly/factor of the setup, solve of this call

@@ -53,6 +53,9 @@ struct TargetSkeleton {
   Eigen::VectorXd width_scale;   // R_j: body width scale for every bone but the head (1)
   SkeletonProportions proportions;
   double head_proportion = 0;  // the rho_H solved for: the requested one, or the SD head's
+  /// Q_j: the turn of bone j's part about its start (a quadruped's lifted neck and head);
+  /// empty, none turns.
+  std::vector<Eigen::Matrix3d> rotation;
 };
 
 /// Solves Eq. 1 for the target bone lengths. The head bone keeps its length; each label group
@@ -78,10 +81,13 @@ struct TargetSkeleton {
 /// head lengths (a rhino's R is 0.32) while its legs keep most of their length to hold the head
 /// off the ground (k 0.6 to 0.8): with R alone its legs became sticks under a big head.
 ///
-/// `sd_head`, when positive, is the rho_H that head 0 stands for (grounded_sd_head_proportion);
-/// otherwise head 0 stands for sd_head_proportion.
+/// `sd_head`, when positive, is the rho_H that head 0 stands for (grounded_sd_head);
+/// otherwise head 0 stands for sd_head_proportion. `neck_lift` (axis times angle, zero for
+/// none) turns the bone that ends at the head's start, and every bone beyond it, about that
+/// bone's start: a quadruped's neck raised with its head.
 TargetSkeleton target_skeleton(const Skeleton& s, const Proportions& p, double body_width,
-                               double sd_head = 0.0);
+                               double sd_head = 0.0,
+                               const Eigen::Vector3d& neck_lift = Eigen::Vector3d::Zero());
 constexpr double kMaxWidthToLength = 2.0;
 /// 1 (the input's own thickness for the length) pinched a biped's shoulder, between the narrow
 /// clavicle and the arm, into a fold (anubis_warrior); 0.8 did not, and keeps legs stubby.
@@ -92,18 +98,30 @@ constexpr double kStubbyLimb = 0.8;
 double shoulder_width(const Skeleton& s);
 
 /// The SD head of head_proportion 0 for a quadruped, whose head hangs in front of its legs
-/// rather than sitting on top of them: the lowest rho_H from sd_head_proportion up to the
-/// input's own at which the head's lowest vertex stays above the ground (the lowest paw) by
-/// kQuadrupedHeadClearance of the head's height (0.2 let a boar's head span the whole
-/// height once the skull kept its size), or by half the input's clearance if that is
-/// less. At the plain SD head a pig's, a rhino's or a fox's shrunken legs sink the head into
-/// the ground. The head moves with its joint (its bone keeps its length and width).
-/// `head_vertices` are those bound mostly to the head bone; `up` points up. target_skeleton
-/// then lengthens the height chain (legs and neck) only: the trunk shrinks as the plain SD
-/// head asks, so the head still grows against the body.
+/// rather than sitting on top of them. At the plain SD head a pig's, a rhino's or a fox's
+/// shrunken legs sink the head into the ground; the head's lowest vertex must stay above the
+/// ground (the lowest paw) by kQuadrupedHeadClearance of the head's height (0.2 let a boar's
+/// head span the whole height once the skull kept its size), or by half the input's clearance
+/// if that is less.
+///
+/// First the neck is lifted: the smallest of 9 angles from 0 to kMaxNeckLift by which the neck
+/// and head, turned up about the neck's start, clear the ground on the plain SD head's legs.
+/// The lift is only tried where those legs keep kMinLiftedLegs of their length: a boar's keep
+/// 0.23, and under its long low body they vanish. Otherwise, or if no lift suffices, the neck
+/// stays and rho_H is the lowest from sd_head_proportion up to the input's own (65 steps) that
+/// clears it, the head moving with its joint; target_skeleton then lengthens the height chain
+/// (legs and neck) only, and the trunk shrinks as the plain SD head asks, so the head still
+/// grows against the body. `head_vertices` are those bound mostly to the head bone; `up`
+/// points up.
 constexpr double kQuadrupedHeadClearance = 0.3;
-double grounded_sd_head_proportion(const Skeleton& s, const Proportions& p, double body_width,
-                                   const Vertices& V, const std::vector<int>& head_vertices,
-                                   const Eigen::Vector3d& up);
+constexpr double kMaxNeckLift = 0.7853981633974483;  // 45 degrees
+constexpr double kMinLiftedLegs = 0.3;
+struct GroundedHead {
+  double proportion = 0;                                // rho_H (0: sd_head_proportion)
+  Eigen::Vector3d neck_lift = Eigen::Vector3d::Zero();  // axis times angle, for target_skeleton
+};
+GroundedHead grounded_sd_head(const Skeleton& s, const Proportions& p, double body_width,
+                              const Vertices& V, const std::vector<int>& head_vertices,
+                              const Eigen::Vector3d& up);
 
 }  // namespace sds
