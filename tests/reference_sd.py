@@ -707,11 +707,12 @@ def grounded_sd_head(
     vertices: Array, skeleton: Skeleton, dominant: IntArray, width: float, params: Parameters
 ) -> tuple[float, Array]:
     """A quadruped's head 0, as (rho_H, neck lift): the head must clear the lowest paw's
-    ground by 0.3 of its height, or half the input's clearance when that is less. First the
-    smallest lift of the neck (0 to 45 degrees in 8 steps, about the lateral axis that turns
-    the pelvis-to-neck direction up) that does it at the SD head, where the SD head's legs keep
-    at least 0.3 of their length; otherwise the lowest rho_H from the SD head to the input's
-    own (a grid of 65) at which the head, moved with its joint, does."""
+    ground by 0.3 of its height, or half the input's clearance when that is less. Either longer
+    legs: the lowest rho_H from the SD head to the input's own (a grid of 65) at which the
+    head, moved with its joint, does. Or a lifted neck: the SD head's legs, or 0.3 of their
+    length if those are shorter, and the smallest lift of neck and head (45 degrees / 8 steps,
+    about the lateral axis that turns the pelvis-to-neck direction up) that does; taken where
+    its legs are the shorter."""
     plain = sd_head(skeleton)
     s = chain_sums(skeleton)
     own = (s.head + s.body + s.feet) / s.head
@@ -754,15 +755,16 @@ def grounded_sd_head(
         turned = (head - skeleton.joints[head_joint]) @ t.q[skeleton.head].T + posed[head_joint]
         return (turned @ up).min() - (ground + ground_rise) >= wanted
 
+    legs_rho = next(
+        (float(r) for r in plain + (own - plain) * np.arange(65) / 64 if clears(r, none)), own
+    )
     legs = chain_sums(target(plain, none).skeleton).feet / s.feet
-    if legs >= 0.3:
-        for angle in np.pi / 4 * np.arange(9) / 8:
-            if clears(plain, angle * lateral):
-                return plain, angle * lateral
-    for rho in plain + (own - plain) * np.arange(65) / 64:
-        if clears(rho, none):
-            return float(rho), none
-    return own, none
+    lift_rho = plain if legs >= 0.3 else 1 + (plain - 1) * 0.3 / legs
+    if lift_rho < legs_rho:
+        for angle in np.pi / 4 * np.arange(1, 9) / 8:
+            if clears(lift_rho, angle * lateral):
+                return lift_rho, angle * lateral
+    return legs_rho, none
 
 
 # --------------------------------------------------------------------------------------------

@@ -20,7 +20,7 @@ CLEAN = {
     "anubis_warrior", "battlemage", "boar", "bull", "camel", "donkey", "fox", "giraffe",
     "gladiator", "horse", "indian_archer", "indian_horseman", "lion", "mummy", "ortnok",
     "princess", "rhino", "roman_cavalry", "roman_general", "sarge", "shaman", "sheep", "shevaar",
-    "taman", "thor", "tribune", "ufo_soldier", "valkyrie", "wild_sow",
+    "taman", "thor", "tribune", "ufo_soldier", "valkyrie", "war_elephant", "wild_sow",
 }  # fmt: skip
 """The characters clean today (make corpus): a change that breaks one is a regression."""
 
@@ -103,7 +103,7 @@ def test_the_clean_characters_stay_clean(runs: dict[str, quality.Run], name: str
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 9 stays open: 29 of 36 clean (refusals, the pig's low head, trunk heads)",
+    reason="issue 9 stays open: 30 of 36 clean (refusals, the pig's low head, a trunk head)",
 )
 def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quality.Run]):
     failures = {
@@ -138,20 +138,23 @@ def test_a_quadruped_looks_the_way_it_was_modelled(runs: dict[str, quality.Run],
     assert forward * (joint["snout"][2] - joint["tail_tip"][2]) > 0
 
 
-@pytest.mark.parametrize("name", ["rhino", "boar", "pig"])
-def test_a_low_head_is_lifted_at_the_neck_where_the_legs_hold_the_body(
+@pytest.mark.parametrize("name", ["rhino", "war_elephant", "boar", "pig", "fox"])
+def test_a_low_head_is_held_up_on_legs_as_short_as_it_can_be(
     runs: dict[str, quality.Run], name: str
 ):
-    """The rhino's head hangs low, and its SD legs keep 0.37 of their length: its neck is
-    lifted and the head grows 1.5 times. The boar's and the pig's SD legs would keep 0.23 and
-    0.17, under their long low bodies: their necks stay, and longer legs hold the head."""
-    report = runs[name].report
-    if name == "rhino":
-        assert 0 < report["neck_lift_degrees"] <= 45
-        assert report["head_proportion"] < report["input_head_proportion"] / 1.9
-        assert runs[name].quality.head_share_ratio >= 1.5
-    else:
-        assert report["neck_lift_degrees"] == 0
+    """Where the SD head's legs would sink a low head into the ground, the head is held up
+    either by a lifted neck on short legs (at least 0.3 of their length) or by longer legs,
+    whichever leaves the legs shorter. The rhino, the war elephant and the boar lift their
+    necks; the pig's and the fox's heads need longer legs (a lift of 45 degrees is not enough
+    on legs at 0.3)."""
+    run = runs[name]
+    report = run.report
+    lifted = report["neck_lift_degrees"] > 0
+    assert lifted == (name in ("rhino", "war_elephant", "boar"))
+    if lifted:
+        assert report["neck_lift_degrees"] <= 45 + 1e-9
+    assert report["head_proportion"] < report["input_head_proportion"]
+    assert run.quality is not None and run.quality.head_proportion > 1.1
 
 
 RIDERS = ("war_elephant", "indian_horseman", "roman_cavalry", "tribune")

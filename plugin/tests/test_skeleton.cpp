@@ -260,30 +260,36 @@ TEST(TargetSkeleton, AQuadrupedsSdHeadStaysOffTheGround) {
   EXPECT_DOUBLE_EQ(held.proportion, plain);
   EXPECT_EQ(held.neck_lift.norm(), 0.0);
   // Hung low, shorter legs would sink it. With a long head (rho_H 3.0) the plain SD head's
-  // legs keep 0.25 of their length, too short to lift the neck on: the legs keep the length
-  // that leaves 0.3 of the head's height (or half its input clearance) under it, and the trunk
-  // still shrinks as the plain SD head asks.
+  // legs keep 0.25 of their length, too short to hold up a body: the legs keep 0.3, the neck
+  // is lifted by the smallest angle that holds the head up on them (on those legs the neck as
+  // it is would not), and the trunk still shrinks as the plain SD head asks.
   const Skeleton low = quadruped_skeleton({0, -0.35, 0}, 1.25);
   const Vertices V = head_box(low);
   const double in = skeleton_proportions(low, 0.2).head();
   ASSERT_NEAR(in, 3.0, 0.05);
-  const GroundedHead legs = grounded_sd_head(low, p, 0.2, V, head, up);
-  const double rho = legs.proportion;
   const double sd = sd_head_proportion(in);
-  EXPECT_EQ(legs.neck_lift.norm(), 0.0);
-  ASSERT_GT(rho, sd + 0.05);
-  ASSERT_LT(rho, in);
-  auto clearance = [&](const TargetSkeleton& t) {
-    return lowest_head_point(low, t, V) - ground_rise(low, t);
-  };
-  EXPECT_GE(clearance(target_skeleton(low, p, 0.2, rho)), wanted_clearance(V) - 1e-12);
-  EXPECT_LT(clearance(target_skeleton(low, p, 0.2, rho - (in - sd) / 64)), wanted_clearance(V));
-  const TargetSkeleton grounded = target_skeleton(low, p, 0.2, rho);
+  const GroundedHead lifted = grounded_sd_head(low, p, 0.2, V, head, up);
+  const double feet = skeleton_proportions(low, 0.2).feet_sum;
   const TargetSkeleton plain_low = target_skeleton(low, p, 0.2);
+  ASSERT_LT(plain_low.proportions.feet_sum / feet, kMinLiftedLegs);
+  const TargetSkeleton t = target_skeleton(low, p, 0.2, lifted.proportion, lifted.neck_lift);
+  EXPECT_NEAR(t.proportions.feet_sum / feet, kMinLiftedLegs, 1e-12);
+  const double angle = lifted.neck_lift.norm(), step = kMaxNeckLift / 8;
+  ASSERT_GT(angle, 0.0);
+  EXPECT_NEAR(std::remainder(angle, step), 0.0, 1e-12);
+  auto clearance = [&](double a) {
+    const TargetSkeleton turned =
+        target_skeleton(low, p, 0.2, lifted.proportion, a / angle * lifted.neck_lift);
+    return lowest_head_point(low, turned, V) - ground_rise(low, turned);
+  };
+  EXPECT_GE(clearance(angle), wanted_clearance(V) - 1e-12);
+  EXPECT_LT(clearance(angle - step), wanted_clearance(V));
+  EXPECT_LT(clearance(0.0), wanted_clearance(V));
+  EXPECT_GT(lifted.proportion, sd);
   const int spine = low.layout->bone_index("spine_lower");
   const int thigh = low.layout->bone_index("l_thigh");
-  EXPECT_NEAR(grounded.length_scale[spine], plain_low.length_scale[spine], 1e-12);
-  EXPECT_GT(grounded.length_scale[thigh], plain_low.length_scale[thigh]);
+  EXPECT_NEAR(t.length_scale[spine], plain_low.length_scale[spine], 1e-12);
+  EXPECT_GT(t.length_scale[thigh], plain_low.length_scale[thigh]);
 }
 
 TEST(TargetSkeleton, AQuadrupedsLowHeadIsLiftedAtTheNeckOnShortLegs) {

@@ -192,23 +192,32 @@ GroundedHead grounded_sd_head(const Skeleton& s, const Proportions& p, double bo
     for (int i : head_vertices) low = std::min(low, (V.row(i).transpose() - a).dot(turned_up));
     return target.joints.row(head_joint).dot(up) + low - (ground + ground_rise);
   };
-  // A lifted neck holds the head up on the plain SD head's short legs, unless they are too
-  // short to hold up the body (a boar's, at 0.23 of their length, would vanish under it).
-  // Otherwise the neck stays and longer legs hold the head (a scan, in case the neck droops).
-  const double plain_legs = target_skeleton(s, p, body_width, sd).proportions.feet_sum /
-                            skeleton_proportions(s, body_width).feet_sum;
-  constexpr int kLiftSteps = 8;
-  if (lateral.norm() > 0 && plain_legs >= kMinLiftedLegs)
-    for (int step = 0; step <= kLiftSteps; ++step) {
-      const double angle = kMaxNeckLift * step / kLiftSteps;
-      if (clearance(sd, angle) >= wanted) return {sd, angle * lateral};
-    }
+  // The lowest rho_H at which longer legs hold the head up, the neck as it is (a scan, in case
+  // the neck droops).
   constexpr int kSteps = 64;
+  double legs_rho = input;
   for (int step = 0; step <= kSteps; ++step) {
     const double rho = sd + (input - sd) * step / kSteps;
-    if (clearance(rho, 0.0) >= wanted) return {rho, Eigen::Vector3d::Zero()};
+    if (clearance(rho, 0.0) >= wanted) {
+      legs_rho = rho;
+      break;
+    }
   }
-  return {input, Eigen::Vector3d::Zero()};
+  // Shorter legs and a lifted neck instead: the plain SD head's legs, or kMinLiftedLegs of
+  // their length if those are shorter (a boar's would keep 0.23, a war elephant's 0.21, too
+  // short to hold up their bodies; the legs scale as rho - 1), and the smallest lift that
+  // holds the head up on them.
+  const double plain_legs = target_skeleton(s, p, body_width, sd).proportions.feet_sum /
+                            skeleton_proportions(s, body_width).feet_sum;
+  const double lift_rho =
+      plain_legs >= kMinLiftedLegs ? sd : 1.0 + (sd - 1.0) * kMinLiftedLegs / plain_legs;
+  constexpr int kLiftSteps = 8;
+  if (lateral.norm() > 0 && lift_rho < legs_rho)
+    for (int step = 1; step <= kLiftSteps; ++step) {
+      const double angle = kMaxNeckLift * step / kLiftSteps;
+      if (clearance(lift_rho, angle) >= wanted) return {lift_rho, angle * lateral};
+    }
+  return {legs_rho, Eigen::Vector3d::Zero()};
 }
 
 }  // namespace sds

@@ -104,15 +104,16 @@ double shoulder_width(const Skeleton& s);
 /// head span the whole height once the skull kept its size), or by half the input's clearance
 /// if that is less.
 ///
-/// First the neck is lifted: the smallest of 9 angles from 0 to kMaxNeckLift by which the neck
-/// and head, turned up about the neck's start, clear the ground on the plain SD head's legs.
-/// The lift is only tried where those legs keep kMinLiftedLegs of their length: a boar's keep
-/// 0.23, and under its long low body they vanish. Otherwise, or if no lift suffices, the neck
-/// stays and rho_H is the lowest from sd_head_proportion up to the input's own (65 steps) that
-/// clears it, the head moving with its joint; target_skeleton then lengthens the height chain
-/// (legs and neck) only, and the trunk shrinks as the plain SD head asks, so the head still
-/// grows against the body. `head_vertices` are those bound mostly to the head bone; `up`
-/// points up.
+/// Two ways to hold it up. Longer legs: the lowest rho_H from sd_head_proportion up to the
+/// input's own (65 steps) that clears it, the head moving with its joint; target_skeleton then
+/// lengthens the height chain (legs and neck) only, and the trunk shrinks as the plain SD head
+/// asks, so the head still grows against the body. Or a lifted neck on short legs: the legs of
+/// the plain SD head, or kMinLiftedLegs of their length if those are shorter, and the smallest
+/// of 8 angles up to kMaxNeckLift by which the neck and head, turned up about the neck's
+/// start, clear the ground. The lift is taken where its legs are the shorter: the rhino's keep
+/// 0.37 of their length under a neck lifted by 39 degrees, against 0.73 with the neck as it is;
+/// the war elephant's 0.3 (45 degrees) against 0.63. Below 0.3 legs vanish under a long body.
+/// `head_vertices` are those bound mostly to the head bone; `up` points up.
 constexpr double kQuadrupedHeadClearance = 0.3;
 constexpr double kMaxNeckLift = 0.7853981633974483;  // 45 degrees
 constexpr double kMinLiftedLegs = 0.3;
