@@ -480,7 +480,6 @@ def fit_head_sphere(points: Array, weights: Array, skeleton: Skeleton) -> HeadSp
     design = np.c_[2 * points, np.ones(len(points))] * root[:, None]
     x = np.linalg.lstsq(design, (points**2).sum(axis=1) * root, rcond=None)[0]
     center, r2 = x[:3], x[3] + x[:3] @ x[:3]
-    converged = False
     if r2 > 0:
         radius = float(np.sqrt(r2))
         for _ in range(GAUSS_NEWTON_STEPS):
@@ -490,11 +489,9 @@ def fit_head_sphere(points: Array, weights: Array, skeleton: Skeleton) -> HeadSp
             step = np.linalg.lstsq(jacobian, -(dist - radius) * root, rcond=None)[0]
             center, radius = center + step[:3], radius + step[3]
             if np.linalg.norm(step) < GAUSS_NEWTON_TOL * abs(radius):
-                converged = True
                 break
         if (
-            converged
-            and radius > 0
+            radius > 0
             and np.linalg.norm(center - middle) < length
             and radius < 2 * length
         ):
@@ -712,7 +709,7 @@ def grounded_sd_head(
     head, moved with its joint, does. Or a lifted neck: the SD head's legs, or 0.3 of their
     length if those are shorter, and the smallest lift of neck and head (45 degrees / 8 steps,
     about the lateral axis that turns the pelvis-to-neck direction up) that does; taken where
-    its legs are the shorter."""
+    its legs are the shorter, unless the neck bone is longer than the head bone."""
     plain = sd_head(skeleton)
     s = chain_sums(skeleton)
     own = (s.head + s.body + s.feet) / s.head
@@ -760,7 +757,10 @@ def grounded_sd_head(
     )
     legs = chain_sums(target(plain, none).skeleton).feet / s.feet
     lift_rho = plain if legs >= 0.3 else 1 + (plain - 1) * 0.3 / legs
-    if lift_rho < legs_rho:
+    if (
+        lift_rho < legs_rho
+        and skeleton.lengths[skeleton.index(neck.name)] <= skeleton.lengths[skeleton.head]
+    ):
         for angle in np.pi / 4 * np.arange(1, 9) / 8:
             if clears(lift_rho, angle * lateral):
                 return lift_rho, angle * lateral

@@ -144,13 +144,14 @@ def test_a_low_head_is_held_up_on_legs_as_short_as_it_can_be(
 ):
     """Where the SD head's legs would sink a low head into the ground, the head is held up
     either by a lifted neck on short legs (at least 0.3 of their length) or by longer legs,
-    whichever leaves the legs shorter. The rhino, the war elephant and the boar lift their
-    necks; the pig's and the fox's heads need longer legs (a lift of 45 degrees is not enough
-    on legs at 0.3)."""
+    whichever leaves the legs shorter. The rhino and the war elephant lift their necks; the
+    pig's and the fox's heads need longer legs (a lift of 45 degrees is not enough on legs at
+    0.3), and so does the boar's, whose head bone is its snout (its neck is not lifted: that
+    tilted its forequarters into a wedge)."""
     run = runs[name]
     report = run.report
     lifted = report["neck_lift_degrees"] > 0
-    assert lifted == (name in ("rhino", "war_elephant", "boar"))
+    assert lifted == (name in ("rhino", "war_elephant"))
     if lifted:
         assert report["neck_lift_degrees"] <= 45 + 1e-9
     assert report["head_proportion"] < report["input_head_proportion"]

@@ -439,7 +439,7 @@ def test_a_drooping_quadruped_head_is_grounded(tmp_path: Path) -> None:
 
 
 def test_a_hung_head_is_lifted_at_the_neck(tmp_path: Path) -> None:
-    """A dog whose head hangs forward and down: at its SD head (legs at 0.5 of their length)
+    """A dog whose long head hangs forward and down: on legs shrunk to 0.3 of their length
     the head would touch the ground, and the neck is lifted by the smallest of the oracle's
     angles that clears it. The whole output is the oracle's, the turned neck and head
     included."""
@@ -450,6 +450,6 @@ def test_a_hung_head_is_lifted_at_the_neck(tmp_path: Path) -> None:
     width = ref.body_width(character.vertices, skeleton, dominant)
     params = ref.Parameters().as_float32()
     grounded, lift = ref.grounded_sd_head(character.vertices, skeleton, dominant, width, params)
-    assert grounded == pytest.approx(ref.sd_head(skeleton), rel=1e-12)
+    assert grounded > ref.sd_head(skeleton)
     assert np.degrees(np.linalg.norm(lift)) > 0
     assert compare(character, marks=False) <= TOLERANCE

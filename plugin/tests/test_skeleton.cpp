@@ -292,16 +292,31 @@ TEST(TargetSkeleton, AQuadrupedsSdHeadStaysOffTheGround) {
   EXPECT_GT(t.length_scale[thigh], plain_low.length_scale[thigh]);
 }
 
+TEST(TargetSkeleton, ANeckLongerThanTheHeadIsNotLifted) {
+  // The skull then lies in the neck bone (the embedding's head bone is the snout, a boar's):
+  // turning the neck up would tilt the forequarters. Longer legs hold the head up instead.
+  const Eigen::Vector3d up(0, 1, 0);
+  const std::vector<int> head = {0, 1, 2, 3, 4, 5, 6, 7};
+  const Proportions p{0.0, 0.0, 0.8};
+  const Skeleton low = quadruped_skeleton({0, -0.35, 0}, 0.6);
+  ASSERT_GT(low.length(low.layout->bone_index("neck")), low.length(low.layout->head_bone));
+  const GroundedHead g = grounded_sd_head(low, p, 0.2, head_box(low), head, up);
+  EXPECT_EQ(g.neck_lift.norm(), 0.0);
+  EXPECT_GT(g.proportion, sd_head_proportion(skeleton_proportions(low, 0.2).head()));
+}
+
 TEST(TargetSkeleton, AQuadrupedsLowHeadIsLiftedAtTheNeckOnShortLegs) {
   const Eigen::Vector3d up(0, 1, 0);
   const std::vector<int> head = {0, 1, 2, 3, 4, 5, 6, 7};
   const Proportions p{0.0, 0.0, 0.8};
-  // A shorter head (rho_H 4.5): the plain SD head's legs keep 0.43 of their length, and the
+  // A shorter head (rho_H 4.14): the plain SD head's legs keep 0.34 of their length, and the
   // neck, turned up, holds the head off the ground on them.
-  const Skeleton low = quadruped_skeleton({0, -0.35, 0}, 0.72);
+  const Skeleton low = quadruped_skeleton({0, -0.35, 0}, 0.8);
   const Vertices V = head_box(low);
   const double in = skeleton_proportions(low, 0.2).head();
-  ASSERT_NEAR(in, 4.5, 0.05);
+  ASSERT_NEAR(in, 4.14, 0.01);
+  const int neck = low.layout->bone_index("neck");
+  ASSERT_LT(low.length(neck), 0.9 * low.length(low.layout->head_bone));
   const GroundedHead lifted = grounded_sd_head(low, p, 0.2, V, head, up);
   EXPECT_DOUBLE_EQ(lifted.proportion, sd_head_proportion(in));
   const double angle = lifted.neck_lift.norm(), step = kMaxNeckLift / 8;
@@ -317,7 +332,7 @@ TEST(TargetSkeleton, AQuadrupedsLowHeadIsLiftedAtTheNeckOnShortLegs) {
   EXPECT_GE(clearance(angle), wanted_clearance(V) - 1e-12);
   EXPECT_LT(clearance(angle - step), wanted_clearance(V));
   const TargetSkeleton t = target_skeleton(low, p, 0.2, lifted.proportion, lifted.neck_lift);
-  const int snout = low.layout->joint_index("snout"), neck = low.layout->bone_index("neck");
+  const int snout = low.layout->joint_index("snout");
   EXPECT_GT(t.skeleton.joints(snout, 1) - t.skeleton.a(neck).y(),
             low.joints(snout, 1) - low.a(neck).y());
   // The neck and head turn; no other bone does, and every bone keeps its length scale.

@@ -205,8 +205,8 @@ def quadruped(
 
     The factors, each within [0.5, 2], scale the neck and the legs. Without a tail it still
     gets a short stub, so that every joint of the template exists. A hung head (a grazing
-    animal's, a rhino's) hangs forward and down from the chest, its chin a head's height
-    above the ground.
+    animal's, a rhino's) hangs forward and down from the chest, with a muzzle 1.6 times as
+    long.
     """
     _check_factors(neck_length=neck_length, leg_length=leg_length)
     design = _Design(
@@ -247,7 +247,7 @@ def quadruped(
     joints["head"] = joints["chest"] + neck_length * np.array(neck)
     joints["tail_tip"] = joints["pelvis"] + ((0.0, 0.2, -0.3) if tail else (0.0, 0.04, -0.17))
     skull = design.head_center = joints["head"] + (0.0, 0.03, 0.07)
-    joints["snout"] = skull + (0.0, -0.03, 0.2)
+    joints["snout"] = skull + np.array([0.0, -0.03, 0.2]) * (1.6 if head_hung else 1.0)
     # The muzzle runs from inside the skull to the nose; the ears hang down its sides.
     design.central.append(_Capsule(skull + (0.0, -0.02, 0.05), joints["snout"], 0.05))
     design.sided.append(_Capsule(skull + (0.07, 0.06, -0.02), skull + (0.11, -0.03, -0.03), 0.035))

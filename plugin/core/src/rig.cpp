@@ -13,7 +13,8 @@ bool is_limb(BoneLabel label) {
 }
 
 /// Least-squares sphere through weighted points: the algebraic (Kasa) fit, refined by
-/// Gauss-Newton on the geometric distance |p - c| - r. Returns false when it does not settle.
+/// Gauss-Newton on the geometric distance |p - c| - r (20 steps at most; a long head converges
+/// slowly, and the last step stands). Returns false when it breaks down.
 bool fit_sphere(const std::vector<Eigen::Vector3d>& p, const std::vector<double>& w,
                 Eigen::Vector3d& center, double& radius) {
   if (p.size() < 4) return false;

@@ -206,13 +206,15 @@ GroundedHead grounded_sd_head(const Skeleton& s, const Proportions& p, double bo
   // Shorter legs and a lifted neck instead: the plain SD head's legs, or kMinLiftedLegs of
   // their length if those are shorter (a boar's would keep 0.23, a war elephant's 0.21, too
   // short to hold up their bodies; the legs scale as rho - 1), and the smallest lift that
-  // holds the head up on them.
+  // holds the head up on them. Not where the neck bone is longer than the head's: the skull
+  // then lies in the neck (the head bone is the snout, a boar's), and turning it tilts the
+  // forequarters.
   const double plain_legs = target_skeleton(s, p, body_width, sd).proportions.feet_sum /
                             skeleton_proportions(s, body_width).feet_sum;
   const double lift_rho =
       plain_legs >= kMinLiftedLegs ? sd : 1.0 + (sd - 1.0) * kMinLiftedLegs / plain_legs;
   constexpr int kLiftSteps = 8;
-  if (lateral.norm() > 0 && lift_rho < legs_rho)
+  if (lateral.norm() > 0 && lift_rho < legs_rho && s.length(neck) <= s.length(t.head_bone))
     for (int step = 1; step <= kLiftSteps; ++step) {
       const double angle = kMaxNeckLift * step / kLiftSteps;
       if (clearance(lift_rho, angle) >= wanted) return {lift_rho, angle * lateral};

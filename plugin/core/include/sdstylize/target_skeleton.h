@@ -113,6 +113,8 @@ double shoulder_width(const Skeleton& s);
 /// start, clear the ground. The lift is taken where its legs are the shorter: the rhino's keep
 /// 0.37 of their length under a neck lifted by 39 degrees, against 0.73 with the neck as it is;
 /// the war elephant's 0.3 (45 degrees) against 0.63. Below 0.3 legs vanish under a long body.
+/// No lift where the neck bone is longer than the head bone (the boar's: its head bone is the
+/// snout, the skull lies in the neck, and the lift tilted its forequarters into a wedge).
 /// `head_vertices` are those bound mostly to the head bone; `up` points up.
 constexpr double kQuadrupedHeadClearance = 0.3;
 constexpr double kMaxNeckLift = 0.7853981633974483;  // 45 degrees
