@@ -490,11 +490,7 @@ def fit_head_sphere(points: Array, weights: Array, skeleton: Skeleton) -> HeadSp
             center, radius = center + step[:3], radius + step[3]
             if np.linalg.norm(step) < GAUSS_NEWTON_TOL * abs(radius):
                 break
-        if (
-            radius > 0
-            and np.linalg.norm(center - middle) < length
-            and radius < 2 * length
-        ):
+        if radius > 0 and np.linalg.norm(center - middle) < length and radius < 2 * length:
             return HeadSphere(center, radius, True)
     radius = float(np.average(np.linalg.norm(points - middle, axis=1), weights=weights))
     return HeadSphere(middle, radius, False)

@@ -247,6 +247,24 @@ double wanted_clearance(const Vertices& V) {
   return std::min(kQuadrupedHeadClearance * (high - low), 0.5 * low);  // the ground is y = 0
 }
 
+/// The lift is one of the 8 angles up to kMaxNeckLift, the smallest that clears the head box
+/// on its legs; returns the angle.
+double expect_smallest_lift(const Skeleton& low, const Proportions& p, const Vertices& V,
+                            const GroundedHead& lifted) {
+  const double angle = lifted.neck_lift.norm(), step = kMaxNeckLift / 8;
+  EXPECT_GT(angle, 0.0);
+  EXPECT_NEAR(std::remainder(angle, step), 0.0, 1e-12);
+  auto clearance = [&](double a) {
+    const TargetSkeleton t =
+        target_skeleton(low, p, 0.2, lifted.proportion, a / angle * lifted.neck_lift);
+    return lowest_head_point(low, t, V) - ground_rise(low, t);
+  };
+  EXPECT_GE(clearance(angle), wanted_clearance(V) - 1e-12);
+  EXPECT_LT(clearance(angle - step), wanted_clearance(V));
+  EXPECT_LT(clearance(0.0), wanted_clearance(V));
+  return angle;
+}
+
 }  // namespace
 
 TEST(TargetSkeleton, AQuadrupedsSdHeadStaysOffTheGround) {
@@ -274,17 +292,7 @@ TEST(TargetSkeleton, AQuadrupedsSdHeadStaysOffTheGround) {
   ASSERT_LT(plain_low.proportions.feet_sum / feet, kMinLiftedLegs);
   const TargetSkeleton t = target_skeleton(low, p, 0.2, lifted.proportion, lifted.neck_lift);
   EXPECT_NEAR(t.proportions.feet_sum / feet, kMinLiftedLegs, 1e-12);
-  const double angle = lifted.neck_lift.norm(), step = kMaxNeckLift / 8;
-  ASSERT_GT(angle, 0.0);
-  EXPECT_NEAR(std::remainder(angle, step), 0.0, 1e-12);
-  auto clearance = [&](double a) {
-    const TargetSkeleton turned =
-        target_skeleton(low, p, 0.2, lifted.proportion, a / angle * lifted.neck_lift);
-    return lowest_head_point(low, turned, V) - ground_rise(low, turned);
-  };
-  EXPECT_GE(clearance(angle), wanted_clearance(V) - 1e-12);
-  EXPECT_LT(clearance(angle - step), wanted_clearance(V));
-  EXPECT_LT(clearance(0.0), wanted_clearance(V));
+  expect_smallest_lift(low, p, V, lifted);
   EXPECT_GT(lifted.proportion, sd);
   const int spine = low.layout->bone_index("spine_lower");
   const int thigh = low.layout->bone_index("l_thigh");
@@ -319,18 +327,9 @@ TEST(TargetSkeleton, AQuadrupedsLowHeadIsLiftedAtTheNeckOnShortLegs) {
   ASSERT_LT(low.length(neck), 0.9 * low.length(low.layout->head_bone));
   const GroundedHead lifted = grounded_sd_head(low, p, 0.2, V, head, up);
   EXPECT_DOUBLE_EQ(lifted.proportion, sd_head_proportion(in));
-  const double angle = lifted.neck_lift.norm(), step = kMaxNeckLift / 8;
-  ASSERT_GT(angle, 0.0);
-  EXPECT_NEAR(std::remainder(angle, step), 0.0, 1e-12);
-  // About the body's lateral axis (x), turning the snout up: the smallest angle of the grid.
+  expect_smallest_lift(low, p, V, lifted);
+  // About the body's lateral axis (x), turning the snout up.
   EXPECT_NEAR(std::abs(lifted.neck_lift.normalized().x()), 1.0, 1e-12);
-  auto clearance = [&](double a) {
-    const TargetSkeleton t =
-        target_skeleton(low, p, 0.2, lifted.proportion, a / angle * lifted.neck_lift);
-    return lowest_head_point(low, t, V) - ground_rise(low, t);
-  };
-  EXPECT_GE(clearance(angle), wanted_clearance(V) - 1e-12);
-  EXPECT_LT(clearance(angle - step), wanted_clearance(V));
   const TargetSkeleton t = target_skeleton(low, p, 0.2, lifted.proportion, lifted.neck_lift);
   const int snout = low.layout->joint_index("snout");
   EXPECT_GT(t.skeleton.joints(snout, 1) - t.skeleton.a(neck).y(),

@@ -28,6 +28,13 @@ Eigen::MatrixXd dense(const WeightMatrix& W) {
   return Eigen::MatrixXd(W);
 }
 
+/// The limb bound to its skeleton by its own bone heat.
+Rig limb_rig(const Limb& limb) {
+  const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
+  return bind_rig(limb.mesh.V, limb.skeleton,
+                  bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+}
+
 }  // namespace
 
 TEST(BoneHeat, WeightsArePartitionsOfUnityThatFollowTheBones) {
@@ -129,10 +136,7 @@ TEST(BoneHeat, LooseComponentsTakeTheirNearestBone) {
 
 TEST(Rig, FitsTheHeadSphereAndLimbCapsules) {
   Limb limb;
-  const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig =
-      bind_rig(limb.mesh.V, limb.skeleton,
-               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig = limb_rig(limb);
   // chain_template labels bones as hand (limbs): true radius 0.3, from the cylinder part.
   EXPECT_NEAR(rig.limb_radius[0] / 0.3, 1.0, 0.01);
   EXPECT_NEAR(rig.limb_radius[1] / 0.3, 1.0, 0.01);
@@ -152,10 +156,7 @@ TEST(Rig, FitsTheHeadSphereAndLimbCapsules) {
 
 TEST(EnergyTerms, IdentityTargetSkeletonGivesBackTheMesh) {
   Limb limb;
-  const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig =
-      bind_rig(limb.mesh.V, limb.skeleton,
-               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig = limb_rig(limb);
   TargetSkeleton same{
       limb.skeleton, Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(2), {}, 0.0, {}};
   const std::vector<char> none(limb.mesh.V.rows(), 0);
@@ -174,10 +175,7 @@ TEST(EnergyTerms, TurningEveryBoneTurnsTheLimbRigidly) {
   // Q on both bones, lengths and widths kept: Eq. 3's targets are the mesh turned by Q about
   // the root, whatever the weights, and the limb term's capsule turns with it.
   Limb limb;
-  const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig =
-      bind_rig(limb.mesh.V, limb.skeleton,
-               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig = limb_rig(limb);
   const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 2, 0).normalized()).matrix();
   TargetSkeleton turned{limb.skeleton, Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(2), {}, 0.0,
                         {Q, Q}};
@@ -196,10 +194,7 @@ TEST(EnergyTerms, TurningEveryBoneTurnsTheLimbRigidly) {
 
 TEST(EnergyTerms, ScalingTheBonesScalesTheLimb) {
   Limb limb(6.0);
-  const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig =
-      bind_rig(limb.mesh.V, limb.skeleton,
-               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig = limb_rig(limb);
   const std::vector<char> none(limb.mesh.V.rows(), 0);
   // Same length and width scale 0.5: Eq. 3 is the uniform scaling about the root, everywhere.
   TargetSkeleton half{limb.skeleton,
@@ -237,10 +232,7 @@ TEST(EnergyTerms, ScalingTheBonesScalesTheLimb) {
 
 TEST(EnergyTerms, StretchLengthensTheMarkedIntervalMonotonically) {
   Limb limb;
-  const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig =
-      bind_rig(limb.mesh.V, limb.skeleton,
-               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig = limb_rig(limb);
   std::vector<char> marked(limb.mesh.V.rows(), 0);
   for (Eigen::Index i = 0; i < limb.mesh.V.rows(); ++i)
     marked[i] = limb.mesh.V(i, 2) > 1.3 && limb.mesh.V(i, 2) < 1.7;
@@ -284,10 +276,7 @@ TEST(EnergyTerms, EnlargePushesMarksAwayFromTheirBone) {
   // each by (S_E d + 1), d = 0 at the nearest marked vertex and 1 at the farthest.
   Limb limb;
   limb.mesh.V.col(0) *= 1.5;
-  const TriangleBVH bvh(limb.mesh.V, limb.mesh.F);
-  const Rig rig =
-      bind_rig(limb.mesh.V, limb.skeleton,
-               bone_heat_weights(limb.mesh.V, limb.mesh.F, limb.skeleton, bvh).weights, 0);
+  const Rig rig = limb_rig(limb);
   std::vector<char> marked(limb.mesh.V.rows(), 0);
   for (Eigen::Index i = 0; i < limb.mesh.V.rows(); ++i)
     marked[i] = limb.mesh.V(i, 2) > 1.4 && limb.mesh.V(i, 2) < 1.6;
