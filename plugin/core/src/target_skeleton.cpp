@@ -144,7 +144,8 @@ GroundedHead grounded_sd_head(const Skeleton& s, const Proportions& p, double bo
                               const Vertices& V, const std::vector<int>& head_vertices,
                               const Eigen::Vector3d& up) {
   const SkeletonTemplate& t = *s.layout;
-  const double input = skeleton_proportions(s, body_width).head();
+  const SkeletonProportions in = skeleton_proportions(s, body_width);
+  const double input = in.head();
   const double sd = sd_head_proportion(input);
   GroundedHead plain{sd, Eigen::Vector3d::Zero()};
   if (head_vertices.empty() || !(input > sd)) return plain;
@@ -185,11 +186,15 @@ GroundedHead grounded_sd_head(const Skeleton& s, const Proportions& p, double bo
     auto rise = [&](int joint) { return (target.joints.row(joint) - s.joints.row(joint)).dot(up); };
     double ground_rise = std::numeric_limits<double>::infinity();
     for (int paw : paws) ground_rise = std::min(ground_rise, rise(paw));
-    // The head turns with the neck: its lowest point along up, about the head joint.
-    const Eigen::Vector3d turned_up = Eigen::AngleAxisd(-angle, lateral).toRotationMatrix() * up;
+    // The head turns with the neck: its lowest point along up, about the head joint (only a
+    // turned head needs its vertices again).
     const Eigen::Vector3d a = s.joints.row(head_joint).transpose();
-    double low = std::numeric_limits<double>::infinity();
-    for (int i : head_vertices) low = std::min(low, (V.row(i).transpose() - a).dot(turned_up));
+    double low = head_low - a.dot(up);
+    if (angle != 0.0) {
+      const Eigen::Vector3d turned_up = Eigen::AngleAxisd(-angle, lateral).toRotationMatrix() * up;
+      low = std::numeric_limits<double>::infinity();
+      for (int i : head_vertices) low = std::min(low, (V.row(i).transpose() - a).dot(turned_up));
+    }
     return target.joints.row(head_joint).dot(up) + low - (ground + ground_rise);
   };
   // The lowest rho_H at which longer legs hold the head up, the neck as it is (a scan, in case
@@ -209,8 +214,8 @@ GroundedHead grounded_sd_head(const Skeleton& s, const Proportions& p, double bo
   // holds the head up on them. Not where the neck bone is longer than the head's: the skull
   // then lies in the neck (the head bone is the snout, a boar's), and turning it tilts the
   // forequarters.
-  const double plain_legs = target_skeleton(s, p, body_width, sd).proportions.feet_sum /
-                            skeleton_proportions(s, body_width).feet_sum;
+  const double plain_legs =
+      target_skeleton(s, p, body_width, sd).proportions.feet_sum / in.feet_sum;
   const double lift_rho =
       plain_legs >= kMinLiftedLegs ? sd : 1.0 + (sd - 1.0) * kMinLiftedLegs / plain_legs;
   constexpr int kLiftSteps = 8;
