@@ -27,6 +27,7 @@ from sdfilter import (
     stylize,
     uniform_laplacian,
 )
+from sdstylize import geometry
 from sdstylize.procedural import mirror_map
 
 
@@ -119,11 +120,6 @@ def test_lower_body_width_gives_a_narrower_body():
     assert all(np.diff(reported) < 0), reported
 
 
-def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    t = np.clip((points - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
-    return np.linalg.norm(points - (a + t[:, None] * (b - a)), axis=1)
-
-
 @pytest.mark.parametrize("delta", [0.8, 0.2])
 def test_legs_stay_stubby_when_the_body_narrows(delta):
     """Stubby limbs (R_j >= 0.8 k_j): narrowing the body to 0.2 head lengths (R far below the
@@ -137,13 +133,15 @@ def test_legs_stay_stubby_when_the_body_narrows(delta):
         a2, b2 = report[f"target_joint_{parent}"], report[f"target_joint_{child}"]
         # The leg's middle: the vertices within 1.5 input radii of the bone's middle third.
         t = (before - a) @ (b - a) / ((b - a) @ (b - a))
-        radius = _segment_distance(before, a, b)
+        radius = geometry.segment_distances(before, a, b)
         middle = (t > 1 / 3) & (t < 2 / 3)
         leg = middle & (
             radius < 1.5 * np.median(radius[middle & (radius < 0.5 * np.linalg.norm(b - a))])
         )
         thick_in = np.median(radius[leg]) / np.linalg.norm(b - a)
-        thick_out = np.median(_segment_distance(after[leg], a2, b2)) / np.linalg.norm(b2 - a2)
+        thick_out = np.median(geometry.segment_distances(after[leg], a2, b2)) / np.linalg.norm(
+            b2 - a2
+        )
         assert thick_out >= 0.75 * thick_in, (parent, thick_in, thick_out)
 
 

@@ -1,4 +1,5 @@
-"""Vectorized geometry for marks and decimation: closest points on triangles, nearest faces.
+"""Vectorized geometry for marks, decimation and measures: closest points on triangles and
+segments, nearest faces.
 
 (The proxy mode's closest points are pymeshlab's: its vertex attribute transfer finds them in
 C++ with a uniform grid, exactly and about ten times faster than numpy could.)
@@ -67,6 +68,15 @@ def closest_points_on_triangles(
         bary[bad] = np.eye(3)[nearest]
     points = bary[:, :1] * a + bary[:, 1:2] * b + bary[:, 2:] * c
     return points, bary
+
+
+def segment_distances(
+    points: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Each point's distance to the segment from a to b."""
+    ab = b - a
+    t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * ab), axis=1)
 
 
 def face_centroids(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> NDArray[np.float64]:

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from . import FILTER, load, render
+from . import FILTER, geometry, load, render
 from .meshio import PYMESHLAB_ERRORS, one_line
 from .skeleton import BONES, Skeleton
 
@@ -253,19 +253,13 @@ def inverted_faces(before: Array, after: Array, faces: NDArray[np.int64]) -> int
     return int((turned & real & ~sliver_faces(before, faces)).sum())
 
 
-def _segment_distances(points: Array, a: Array, b: Array) -> Array:
-    ab = b - a
-    t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-300), 0.0, 1.0)
-    return np.linalg.norm(points - (a + t[:, None] * ab), axis=1)
-
-
 def head_vertices(vertices: Array, skeleton: Skeleton) -> NDArray[np.bool_]:
     """The vertices nearer to the head bone's segment than to any other bone's."""
     bones = BONES[skeleton.template]
     names = list(bones)
     distances = np.stack(
         [
-            _segment_distances(vertices, skeleton.joints[p], skeleton.joints[c])
+            geometry.segment_distances(vertices, skeleton.joints[p], skeleton.joints[c])
             for p, c in bones.values()
         ]
     )

@@ -107,18 +107,12 @@ def _place(joints: dict[str, np.ndarray], spec: tuple) -> np.ndarray:
     return (1 - t) * joints[a] + t * joints[b]
 
 
-def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    d = b - a
-    t = np.clip((points - a) @ d / max(d @ d, 1e-30), 0.0, 1.0)
-    return np.linalg.norm(points - (a + t[:, None] * d), axis=1)
-
-
 def _skin_weights(vertices, positions, skinned, children, height) -> np.ndarray:
     """Per vertex, exp(-(d - d_min) / sigma) over each skinned joint's bone, top 4 kept."""
     distance = np.full((len(vertices), len(skinned)), np.inf)
     for c, j in enumerate(skinned):
         for child in children[j][:1]:
-            distance[:, c] = _segment_distance(vertices, positions[j], positions[child])
+            distance[:, c] = geometry.segment_distances(vertices, positions[j], positions[child])
     sigma = 0.015 * height
     w = np.exp(-(distance - distance.min(axis=1, keepdims=True)) / sigma)
     keep = np.argsort(-w, axis=1)[:, :4]
