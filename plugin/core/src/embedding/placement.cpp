@@ -528,9 +528,11 @@ void place_biped_arm(Placer& P, const Axis& arm, int root, const std::string& si
 /// ears or horns), a twentieth of the head inside. A head that merges into the body before any
 /// neck narrows (slices suddenly 2.5 times wider) has no measurable chin: the head joint then
 /// goes a quarter of the way from the shoulders' height to the crown, below the crown, and the
-/// neck to the middle of the torso's slice at the shoulders' height.
+/// neck to the middle of the torso's slice at the shoulders' height. With `from_midline` the
+/// slices start from the crown between the ears, over the shoulders' middle, not from the head
+/// chain's end.
 void place_biped_head(Placer& P, const Axis& head, double shoulder_height,
-                      const Eigen::Vector3d& shoulder_mid) {
+                      const Eigen::Vector3d& shoulder_mid, bool from_midline = false) {
   const double h = P.field.spacing;
   // The crown lies across the shoulders from the head joint: the head chain may end at an ear
   // (the Armadillo's), and the top of the head is between the ears, where the vertical through
@@ -546,7 +548,9 @@ void place_biped_head(Placer& P, const Axis& head, double shoulder_height,
   };
   const double window = 0.35 * P.height;
   const Eigen::Vector3d start = head.points.back();
-  Eigen::Vector3d c = exit_point(P.field, start, P.up, P.height) - 0.5 * h * P.up;
+  Eigen::Vector3d c = exit_point(P.field, start, P.up, P.height);
+  if (from_midline) c = midline(c, shoulder_mid);
+  c -= 0.5 * h * P.up;
   const double stop = std::min(shoulder_height, P.up.dot(head.points.front())) - 0.05 * P.height;
   std::vector<Eigen::Vector3d> centre;
   std::vector<double> area;
@@ -638,8 +642,12 @@ void place_biped(Placer& P, Eigen::Vector3d* facing) {
   place_biped_leg(P, leg_b, root[1], "b_");
   place_biped_arm(P, arm_a, root[2], "a_");
   place_biped_arm(P, arm_b, root[3], "b_");
-  place_biped_head(P, head, 0.5 * P.up.dot(P.joint["a_shoulder"] + P.joint["b_shoulder"]),
-                   0.5 * (P.joint["a_shoulder"] + P.joint["b_shoulder"]));
+  const Eigen::Vector3d shoulder_mid = 0.5 * (P.joint["a_shoulder"] + P.joint["b_shoulder"]);
+  place_biped_head(P, head, P.up.dot(shoulder_mid), shoulder_mid);
+  // Slices down a tall ear (anubis's jackal head) put the top below the head joint: again from
+  // the crown between the ears.
+  if (P.up.dot(P.joint["head_top"] - P.joint["head"]) <= 0)
+    place_biped_head(P, head, P.up.dot(shoulder_mid), shoulder_mid, true);
 
   // Facing: the feet stick out forward of the shins and point forward, the elbows bend
   // forward (the hands are ahead of the shoulders), the face sticks out of the head forward.
