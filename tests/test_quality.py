@@ -203,6 +203,24 @@ def test_reads_sd_needs_the_template_a_grown_head_and_a_real_proportion():
     assert not whole.clean and whole.failures() == ["measured head proportion 1.00"]
 
 
+def test_a_biped_s_head_must_stand_over_its_body():
+    """The column's head is right over its pelvis; moved 2.5 of its 12 across (on a raised
+    hand), the same output no longer reads SD, however much its head grew."""
+    before, _ = column()
+    assert quality.head_offset(before, column_skeleton(), UP) == 0.0
+    skeleton = column_skeleton()
+    skeleton.joints["head"] = skeleton.joints["head"] + [2.5, 0.0, 0.0]
+    assert quality.head_offset(before, skeleton, UP) == pytest.approx(2.5 / 12)
+    faces = np.array([[0, 1, len(before) - 1]])
+    off = quality.measure(
+        before, grown_head(), faces, up=UP, expected_template="biped", skeleton=skeleton,
+        head_proportion=2.5,
+    )  # fmt: skip
+    assert not off.reads_sd and off.failures()[-1] == "head 0.21 of the height off the body"
+    quadruped = Skeleton("quadruped", skeleton.joints, "")
+    assert quality.head_offset(before, quadruped, UP) == 0.0
+
+
 def test_the_pruned_surface_gap_is_the_least_distance_to_every_triangle():
     rng = np.random.default_rng(9)
     triangles = rng.uniform(0, 1, (300, 3, 3)) * [1, 1, 0.05] + [0, 0, 0.5]

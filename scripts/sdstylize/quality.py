@@ -11,7 +11,9 @@ of the filter's own diagnostics.
   faces that are slivers in the input are skipped, as the filter's is_sliver_face does);
 - reads SD: the filter found the expected template, the head's share of the figure (the bbox
   diagonal of the head bone's vertices over the whole bbox diagonal) grew at least 1.5 times,
-  and the measured head proportion stays above 1.1.
+  and the measured head proportion stays above 1.1. A biped's head must also stand over its
+  body: its head joint within 15% of the height of the vertical through the pelvis (a head
+  fitted on a raised hand or a hammer's handle is the wrong skeleton, whatever the template).
 
 Heights are extents along the character's up axis. `run` loads a file as it comes, runs the
 filter at its defaults with no skeleton file and measures all four.
@@ -45,6 +47,9 @@ FOLD_SHARE = 0.001
 """At most this share of the faces may be inverted."""
 HEAD_SHARE_GROWTH = 1.5
 HEAD_PROPORTION_FLOOR = 1.1
+HEAD_OVER_BODY = 0.15
+"""A biped's head joint lies at most this fraction of the height off the pelvis' vertical (the
+corpus' bipeds: 0.01 to 0.14; thor's head on his hammer's handle: 0.20)."""
 SLIVER = 0.02
 """A face whose height is below this fraction of its longest edge (plugin's is_sliver_face)."""
 
@@ -71,6 +76,8 @@ class Quality:
     expected_template: str
     head_share_ratio: float
     head_proportion: float
+    head_offset: float = 0.0
+    """A biped's head joint off the vertical through its pelvis, over the height (0 otherwise)."""
 
     @property
     def clean(self) -> bool:
@@ -91,6 +98,8 @@ class Quality:
             reasons.append(f"head share grew {self.head_share_ratio:.2f}x (< {HEAD_SHARE_GROWTH})")
         if not self.head_proportion > HEAD_PROPORTION_FLOOR:
             reasons.append(f"measured head proportion {self.head_proportion:.2f}")
+        if not self.head_offset <= HEAD_OVER_BODY:
+            reasons.append(f"head {self.head_offset:.2f} of the height off the body")
         return reasons
 
 
@@ -276,6 +285,15 @@ def head_share_ratio(before: Array, after: Array, skeleton: Skeleton) -> float:
     return float(share_out / share_in) if share_in > 0 else 0.0
 
 
+def head_offset(vertices: Array, skeleton: Skeleton, up: Array) -> float:
+    """How far a biped's head joint lies off the vertical through its pelvis, over the height
+    of `vertices`; 0 for a quadruped, whose head is ahead of its body."""
+    if skeleton.template != "biped":
+        return 0.0
+    away = skeleton.joints["head"] - skeleton.joints["pelvis"]
+    return float(np.linalg.norm(away - (away @ up) * up) / height(vertices, up))
+
+
 def measure(
     before: Array,
     after: Array,
@@ -292,10 +310,12 @@ def measure(
     drift, parts = part_drift(before, after, faces, up)
     folds = inverted_faces(before, after, faces)
     share = head_share_ratio(before, after, skeleton)
+    offset = head_offset(before, skeleton, up)
     reads = (
         skeleton.template == expected_template
         and share >= HEAD_SHARE_GROWTH
         and head_proportion > HEAD_PROPORTION_FLOOR
+        and offset <= HEAD_OVER_BODY
     )
     return Quality(
         seams_closed=gap <= SEAM_TOLERANCE,
@@ -311,6 +331,7 @@ def measure(
         expected_template=expected_template,
         head_share_ratio=share,
         head_proportion=head_proportion,
+        head_offset=offset,
     )
 
 
