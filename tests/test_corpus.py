@@ -230,6 +230,23 @@ def test_folded_targets_are_repaired_without_crushing_the_surface(
     assert crushed_share(run.before, run.after, run.faces) <= 0.005
 
 
+@pytest.mark.parametrize("name", ["pig", "boar", "giraffe"])
+def test_folds_elsewhere_are_repaired_around_the_head(runs: dict[str, quality.Run], name: str):
+    """The head keeps its size, its bone is not scaled: folds in the body or the legs are
+    repaired around it. Grown through the head, the repair gave it the body's smaller scale:
+    these heads came out at 0.81, 0.81 and 0.80 of their size (bbox diagonal), and their
+    share of the figure grew 1.39, 1.76 and 2.73 times (now 1.48, 1.86, 3.49)."""
+    run = runs[name]
+    assert run.quality is not None, run.error
+    assert run.report["repaired_faces"] > 0
+    head = quality.head_vertices(run.before, run.skeleton)
+
+    def diagonal(points: np.ndarray) -> float:
+        return float(np.linalg.norm(np.ptp(points, axis=0)))
+
+    assert diagonal(run.after[head]) >= 0.88 * diagonal(run.before[head])
+
+
 @pytest.mark.parametrize("name", ["valkyrie", "taman", "mummy", "shevaar"])
 def test_at_the_papers_lowest_head_proportion_the_body_keeps_its_form(name: str):
     """At head_proportion 1.5 (the paper's Fig. 8(b)) the targets fold the small body under

@@ -337,6 +337,24 @@ MeshProportions Stylizer::measure(const Vertices& X) const {
 }
 
 int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
+  int initially = 0;
+  // The head's target is rigid and does not fold: folds elsewhere are repaired around it, not
+  // through it (grown into the head, the region took the neck's smaller scale, and a pig's head
+  // shrank to 0.81 of its size). Through it only where that leaves fewer folds.
+  Eigen::MatrixXd open = X;
+  int left = repair_pass(X, b, true, &initially);
+  if (left > 0) {
+    const int open_left = repair_pass(open, b, false, &initially);
+    if (open_left < left) {
+      X = std::move(open);
+      left = open_left;
+    }
+  }
+  return initially - left;
+}
+
+int Stylizer::repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool around_head,
+                          int* initially) const {
   constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most, or stiffened
   const Faces& F = setup_.F;
   const int n = static_cast<int>(X.rows());
@@ -363,11 +381,11 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
     return faces;
   };
   std::vector<int> faces = inverted();
-  const int initially = static_cast<int>(faces.size());
+  *initially = static_cast<int>(faces.size());
   // A round can trade folds for others elsewhere (when the targets themselves fold, at
   // extreme proportions): keep the best solution seen.
   Eigen::MatrixXd best = X, best_cut;
-  int fewest = initially;
+  int fewest = *initially;
   Eigen::VectorXd cut = Eigen::VectorXd::Zero(n);  // smoothing weight removed (< 0: added)
   std::vector<int> local(n, -1), members;
   for (int round = 0; round < 2 * kRounds + shape_rounds && !faces.empty(); ++round) {
@@ -401,7 +419,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
     }
     // Grow a region around the folds, two rings farther each round (on a dense mesh the
     // smoothing spans more rings), and cut (or stiffen) the smoothing there by 4x.
-    const std::vector<int> all = fold_region(faces, 2 * (step + 1));
+    const std::vector<int> all = fold_region(faces, 2 * (step + 1), around_head);
     for (int i : all) {
       if (stiffen)
         cut[i] = -data_[i] * std::pow(4.0, step);
@@ -468,7 +486,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   for (int round = 0; coarse && round < kRounds && fewest > 0; ++round) {
     X = best;
     faces = inverted();
-    std::vector<int> region = fold_region(faces, round + 1);
+    std::vector<int> region = fold_region(faces, round + 1, around_head);
     if (flatten(region, X)) {
       faces = inverted();
       if (static_cast<int>(faces.size()) < fewest) {
@@ -479,7 +497,7 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
   }
   X = best;
   if (fewest > 0) fewest = untangle(X);
-  return initially - fewest;
+  return fewest;
 }
 
 int Stylizer::untangle(Eigen::MatrixXd& X) const {
@@ -539,7 +557,8 @@ int Stylizer::untangle(Eigen::MatrixXd& X) const {
   return count;
 }
 
-std::vector<int> Stylizer::fold_region(const std::vector<int>& faces, int rings) const {
+std::vector<int> Stylizer::fold_region(const std::vector<int>& faces, int rings,
+                                       bool around_head) const {
   const Faces& F = setup_.F;
   std::vector<char> in(setup_.V.rows(), 0);
   std::vector<int> region, frontier;
@@ -550,11 +569,15 @@ std::vector<int> Stylizer::fold_region(const std::vector<int>& faces, int rings)
         frontier.push_back(F(f, c));
       }
   region = frontier;
+  const int head = setup_.skeleton.layout->head_bone;
+  auto head_bound = [&](Eigen::Index i) { return rig_.dominant_bone[i] == head; };
+  // Folds in the head itself are repaired through it.
+  const bool fence = around_head && std::none_of(region.begin(), region.end(), head_bound);
   for (int ring = 0; ring < rings; ++ring) {
     std::vector<int> next;
     for (int i : frontier)
       for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
-        if (!in[it.row()]) {
+        if (!in[it.row()] && !(fence && head_bound(it.row()))) {
           in[it.row()] = 1;
           next.push_back(static_cast<int>(it.row()));
         }

@@ -131,14 +131,20 @@ class Stylizer {
   /// (flatten), then untangled vertex by vertex (untangle). The
   /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
+  /// One pass of repair_folds from X; `around_head`: the regions do not grow into the vertices
+  /// bound to the head unless a fold is there. Returns the folds left; `initially` receives
+  /// those found.
+  int repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool around_head,
+                  int* initially) const;
   /// measure_proportions of X (V or an output), on the weights' subdivision for a coarse mesh:
   /// the extents of its bones' regions, not of where its few vertices happen to lie.
   MeshProportions measure(const Vertices& X) const;
   /// Last, one vertex at a time: each vertex of a folded face moves toward its neighbours' mean
   /// where that leaves fewer folded faces around it. Returns the folded faces left.
   int untangle(Eigen::MatrixXd& X) const;
-  /// The vertices of `faces` and `rings` rings of neighbours around them.
-  std::vector<int> fold_region(const std::vector<int>& faces, int rings) const;
+  /// The vertices of `faces` and `rings` rings of neighbours around them (with `around_head`, not
+  /// into the vertices bound to the head unless one of `faces` touches them).
+  std::vector<int> fold_region(const std::vector<int>& faces, int rings, bool around_head) const;
   /// Moves the region's vertices to the input's shape at the region's scale (region_scale)
   /// laid into the membrane spanned by the vertices around it: the displacement from that
   /// shape is at each vertex its neighbours' mean (uniform weights, Tutte). False, X
