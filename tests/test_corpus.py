@@ -103,8 +103,8 @@ def test_the_clean_characters_stay_clean(runs: dict[str, quality.Run], name: str
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 9 stays open: 29 of 36 clean (refusals, thor's head on his hammer, the pig's "
-    "low head, a trunk head)",
+    reason="issue 9 stays open: 29 of 36 clean (refusals, the pig's low head, a trunk head, props "
+    "counted in the head)",
 )
 def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quality.Run]):
     failures = {
@@ -174,13 +174,13 @@ def test_a_rider_rides_its_mount(runs: dict[str, quality.Run], name: str):
     assert run.quality.parts_attached, f"a part drifted by {run.quality.part_drift:.3g}"
 
 
-@pytest.mark.parametrize("name", ["anubis_warrior", "sorceress", "thor"])
+@pytest.mark.parametrize("name", ["anubis_warrior", "sorceress"])
 def test_a_biped_with_a_prop_is_fitted_as_a_biped_without_it(
     runs: dict[str, quality.Run], name: str
 ):
-    """A staff, a hammer or a big hat spoils the fit of the whole figure (anubis_warrior fitted
-    the quadruped best, at 0.51; thor and the sorceress were refused, at 1.01 and 0.69): left
-    out of the fit as a prop, the biped fits, and its largest part is not taken for a mount."""
+    """A staff or a big hat spoils the fit of the whole figure (anubis_warrior fitted the
+    quadruped best, at 0.51; the sorceress was refused, at 0.69): left out of the fit as a
+    prop, the biped fits, and its largest part is not taken for a mount."""
     run = runs[name]
     assert run.quality is not None, run.error
     assert run.skeleton.template == "biped"
@@ -199,6 +199,24 @@ def test_a_biped_s_head_bone_points_up(runs: dict[str, quality.Run], name: str):
     head = run.skeleton.joints["head_top"] - run.skeleton.joints["head"]
     assert head @ up > 0.5 * np.linalg.norm(head)
     assert run.skeleton.joints["neck"] @ up < run.skeleton.joints["head"] @ up
+
+
+@pytest.mark.parametrize("name", [c.name for c in corpus.CHARACTERS if c.template == "biped"])
+def test_a_biped_is_fitted_with_its_head_over_its_body_or_refused(
+    runs: dict[str, quality.Run], name: str
+):
+    """Thor's hammer left out of the fit, his face too made it cheaper (0.34 against 0.78): his
+    helmet then floated off the body, and the head went on the hand that holds the hammer, 0.20
+    of his height off his pelvis. Such a fit is no better: his hammer alone is left out, and at
+    0.78 that fit is refused, with hints as the way round."""
+    run = runs[name]
+    if name == "thor":
+        assert run.skeleton is None and "give some joints as hints" in run.error
+        return
+    if run.skeleton is None:
+        pytest.skip(f"{name} is refused: {run.error}")
+    up = render.axis(next(c.up for c in corpus.CHARACTERS if c.name == name))
+    assert quality.head_offset(run.before, run.skeleton, up) <= quality.HEAD_OVER_BODY
 
 
 FOLDED = ("african_elephant", "war_elephant", "pig")

@@ -278,6 +278,22 @@ constexpr int kMaxProps = 2;
 /// template by chance.
 constexpr double kMaxPropArea = 0.5;
 
+/// A biped's head joint lies at most this fraction of the height off the vertical through its
+/// pelvis (the corpus' bipeds: 0.01 to 0.14).
+constexpr double kHeadOverBody = 0.15;
+
+/// Whether a fit stands its head over its body (a quadruped's always does).
+bool head_over_body(const Embedding& e, const Vertices& frame) {
+  if (e.skeleton.layout != &biped_template()) return true;
+  const Eigen::Vector3d up = parse_axis(e.up);
+  const Eigen::VectorXd along = frame * up;
+  const Skeleton& s = e.skeleton;
+  const Eigen::Vector3d away =
+      (s.joints.row(s.layout->joint_index("head")) - s.joints.row(s.layout->joint_index("pelvis")))
+          .transpose();
+  return (away - away.dot(up) * up).norm() <= kHeadOverBody * (along.maxCoeff() - along.minCoeff());
+}
+
 /// The fit to the mesh without the props that spoil it (a staff, a hammer, a club, a big hat):
 /// a separate part held against the body adds volume and branches the template has no joint
 /// for, or joins limbs that should stay apart. Each candidate part is left out in turn; the one
@@ -313,7 +329,10 @@ Embedding without_props(const Vertices& V, const Faces& F, const std::vector<Par
       left_out[p] = 1;
       try {
         Embedding e = embed_figure(V, faces_without(F, parts, left_out), options, &frame);
-        if (e.cost <= best.cost - kPropGain && (chosen < 0 || e.cost < fit.cost))
+        // Cheaper but with the head off the body: a prop held up was taken for the head
+        // once the part that held the real one on was left out (thor's face, his helmet).
+        if (e.cost <= best.cost - kPropGain && head_over_body(e, frame) &&
+            (chosen < 0 || e.cost < fit.cost))
           chosen = static_cast<int>(p), fit = std::move(e);
       } catch (const Error&) {
         // Nothing fits without this part: it is part of the body.
