@@ -202,21 +202,34 @@ def test_a_biped_s_head_bone_points_up(runs: dict[str, quality.Run], name: str):
 
 
 @pytest.mark.parametrize("name", [c.name for c in corpus.CHARACTERS if c.template == "biped"])
-def test_a_biped_is_fitted_with_its_head_over_its_body_or_refused(
-    runs: dict[str, quality.Run], name: str
-):
-    """Thor's hammer left out of the fit, his face too made it cheaper (0.34 against 0.78): his
+def test_a_biped_is_fitted_with_its_head_over_its_body(runs: dict[str, quality.Run], name: str):
+    """Thor's hammer left out of the fit, his face too made it cheaper (0.34 against 0.49): his
     helmet then floated off the body, and the head went on the hand that holds the hammer, 0.20
-    of his height off his pelvis. Such a fit is no better: his hammer alone is left out, and at
-    0.78 that fit is refused, with hints as the way round."""
+    of his height off his pelvis. Such a fit is no better: his face stays in."""
     run = runs[name]
-    if name == "thor":
-        assert run.skeleton is None and "give some joints as hints" in run.error
-        return
     if run.skeleton is None:
         pytest.skip(f"{name} is refused: {run.error}")
     up = render.axis(next(c.up for c in corpus.CHARACTERS if c.name == name))
     assert quality.head_offset(run.before, run.skeleton, up) <= quality.HEAD_OVER_BODY
+
+
+@pytest.mark.parametrize("name", ["thor", "valkyrie"])
+def test_a_posed_arm_is_still_an_arm(runs: dict[str, quality.Run], name: str):
+    """Thor holds his hammer over his shoulder, one hand high; the valkyrie holds her sword
+    before her with both hands, off her mirror plane. The hands' distance to each other's mirror
+    image cost thor's right fit 0.78 (refused) and sent one of the valkyrie's hands down her
+    sword to its tip (0.33 of her height below the other): a hand may now lie half its arm's
+    length from that image for free. Both fit as bipeds, their feet the lowest joints, thor's
+    hands more than a tenth of his height apart in height, the valkyrie's less."""
+    run = runs[name]
+    assert run.skeleton is not None, run.error
+    assert run.skeleton.template == "biped" and run.report["embedding_cost"] < 0.6
+    up = render.axis(next(c.up for c in corpus.CHARACTERS if c.name == name))
+    height = {joint: at @ up for joint, at in run.skeleton.joints.items()}
+    lowest = sorted(height, key=height.get)[:2]
+    assert set(lowest) <= {"l_toe", "r_toe", "l_ankle", "r_ankle"}, lowest
+    apart = abs(height["l_hand"] - height["r_hand"]) / quality.height(run.before, up)
+    assert apart > 0.1 if name == "thor" else apart < 0.1
 
 
 FOLDED = ("african_elephant", "war_elephant", "pig")

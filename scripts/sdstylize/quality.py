@@ -50,7 +50,7 @@ HEAD_PROPORTION_FLOOR = 1.1
 HEAD_OVER_BODY = 0.15
 """A biped's head joint lies at most this fraction of the height off the pelvis' vertical (the
 corpus' bipeds: 0.01 to 0.14; thor's head on the hand holding his hammer: 0.20, a fit the filter
-now refuses)."""
+no longer takes)."""
 SLIVER = 0.02
 """A face whose height is below this fraction of its longest edge (plugin's is_sliver_face)."""
 

@@ -16,7 +16,7 @@
 //   symmetry    |l - r| / mean of the graph lengths of left and right chains beyond 10% (25%
 //               for a quadruped: it strides and rears), and,
 //               when the mesh has a mirror plane, the distance of each end to its partner's
-//               mirror image / D;
+//               mirror image / D (a biped's hands: beyond half the arm's length, kArmPose);
 //   proportion  squared log-excess of length ratios outside generous bounds (arm / leg, spine
 //               / leg, head / spine; front / hind leg, leg / spine, neck and head / spine);
 //   direction   the spine along up (biped) or across it (quadruped, a slope of 15 degrees is
@@ -69,6 +69,11 @@ constexpr double kNoTailPenalty = 0.05;
 /// Left and right chains may differ this much (relative) for free: a quadruped striding or
 /// rearing bends and spreads its legs more than a biped standing in one of the poses.
 constexpr double kBipedTolerance = 0.1;
+/// A biped's arms: their group, and how far (a fraction of the arm's length) a hand may lie from
+/// its partner's mirror image before the pose costs (one arm raised holds a hammer on thor's
+/// shoulder; both on a sword before her, the valkyrie's: without it one went down the sword).
+constexpr size_t kBipedArms = 1;
+constexpr double kArmPose = 0.5;
 constexpr double kQuadrupedTolerance = 0.25;
 /// A lifted foot or paw costs this fraction of lift (see pair_lift).
 constexpr double kRaisedFoot = 0.25;
@@ -246,6 +251,16 @@ double snout_behind(const Context& c, int pelvis, int chest, int e, double H) {
   return std::min(1.0, std::max(0.0, -ahead) / (0.1 * H));
 }
 
+/// How far extremity b lies from the mirror image of extremity a (pair group g, chains of graph
+/// lengths da and db), less the reach of a posed arm.
+double mirror_offset(const Context& c, size_t g, int a, int b, double da, double db) {
+  const Eigen::Vector3d pa = c.center(c.ends[a]), pb = c.center(c.ends[b]);
+  const Eigen::Vector3d image =
+      pa - 2.0 * (c.mirror->normal.dot(pa) - c.mirror->offset) * c.mirror->normal;
+  const double reach = c.spec.biped && g == kBipedArms ? kArmPose * 0.5 * (da + db) : 0.0;
+  return std::max(0.0, (image - pb).norm() - reach);
+}
+
 /// Penalty of a complete embedding: junctions j[0], j[1] and extremities per group (-1 for an
 /// optional group left out), for the frame `f`. Fills `terms` when given.
 double penalty(const Context& c, const Frame& f, const Junction* j[2],
@@ -280,7 +295,7 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
       const double da = c.end_tree[e[0]].dist[x.node], db = c.end_tree[e[1]].dist[x.node];
       overlap += shared_start(c, x.node, c.end_tree[e[0]], c.end_tree[e[1]]);
       symmetry += asymmetry(da, db, s.biped ? kBipedTolerance : kQuadrupedTolerance);
-      if (c.mirror) mirror += (reflect(c.center(c.ends[e[0]])) - c.center(c.ends[e[1]])).norm() / D;
+      if (c.mirror) mirror += mirror_offset(c, g, e[0], e[1], da, db) / D;
     } else if (c.mirror) {
       mirror += std::abs(c.mirror->normal.dot(c.center(c.ends[e[0]])) - c.mirror->offset) / D;
     }
@@ -548,12 +563,7 @@ std::vector<Option> group_options(const Context& c, const Frame& f, int g, const
       cost +=
           kWeightSymmetry * asymmetry(da, db, c.spec.biped ? kBipedTolerance : kQuadrupedTolerance);
       if (ground) cost += kWeightGround * pair_lift(height(a), height(b));
-      if (c.mirror) {
-        const Eigen::Vector3d pa = c.center(c.ends[a]), pb = c.center(c.ends[b]);
-        const Eigen::Vector3d image =
-            pa - 2.0 * (c.mirror->normal.dot(pa) - c.mirror->offset) * c.mirror->normal;
-        cost += kWeightMirror * (image - pb).norm() / D;
-      }
+      if (c.mirror) cost += kWeightMirror * mirror_offset(c, g, a, b, da, db) / D;
       cost += std::min(pin_of(a, gs.ends[0]) + pin_of(b, gs.ends[1]),
                        pin_of(a, gs.ends[1]) + pin_of(b, gs.ends[0]));
       options.push_back({cost, {a, b}});
