@@ -336,56 +336,57 @@ MeshProportions Stylizer::measure(const Vertices& X) const {
   return measure_proportions(X_fine, fine_dominant_, *setup_.skeleton.layout, axes_);
 }
 
+std::vector<int> Stylizer::folded_faces(const Eigen::MatrixXd& X) const {
+  const Faces& F = setup_.F;
+  const int m = static_cast<int>(F.rows());
+  std::vector<char> flipped(m);
+#pragma omp parallel for schedule(static)
+  for (int f = 0; f < m; ++f) {
+    auto normal = [&](const auto& P) {
+      const Eigen::Vector3d a = P.row(F(f, 0));
+      return Eigen::Vector3d(
+          (Eigen::Vector3d(P.row(F(f, 1))) - a).cross(Eigen::Vector3d(P.row(F(f, 2))) - a));
+    };
+    flipped[f] = !slivers_[f] && normal(setup_.V).dot(normal(X)) < 0;
+  }
+  std::vector<int> faces;
+  for (int f = 0; f < m; ++f)
+    if (flipped[f]) faces.push_back(f);
+  return faces;
+}
+
 int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
-  int initially = 0;
+  const int initially = static_cast<int>(folded_faces(X).size());
+  if (initially == 0) return 0;
   // The head's target is rigid and does not fold: folds elsewhere are repaired around it, not
   // through it (grown into the head, the region took the neck's smaller scale, and a pig's head
   // shrank to 0.81 of its size). Through it only where that leaves fewer folds.
-  Eigen::MatrixXd open = X;
-  int left = repair_pass(X, b, true, &initially);
+  Eigen::MatrixXd through = X;
+  int left = repair_pass(X, b, true);
   if (left > 0) {
-    const int open_left = repair_pass(open, b, false, &initially);
-    if (open_left < left) {
-      X = std::move(open);
-      left = open_left;
+    const int through_left = repair_pass(through, b, false);
+    if (through_left < left) {
+      X = std::move(through);
+      left = through_left;
     }
   }
   return initially - left;
 }
 
-int Stylizer::repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool around_head,
-                          int* initially) const {
+int Stylizer::repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool around_head) const {
   constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most, or stiffened
-  const Faces& F = setup_.F;
   const int n = static_cast<int>(X.rows());
   // Stiffened toward the input's shape, to 4^11 times the data, on a coarse mesh only: on a
   // dense one the local scale of a folded solution varies from vertex to vertex and the
   // surface crumples (the CGAL bull's head at rho_H 1.5).
   const bool coarse = n < kWeightVertices;
   const int shape_rounds = coarse ? 12 : 0;
-  std::vector<char> flipped(F.rows());
-  auto inverted = [&] {
-    const int m = static_cast<int>(F.rows());
-#pragma omp parallel for schedule(static)
-    for (int f = 0; f < m; ++f) {
-      auto normal = [&](const auto& P) {
-        const Eigen::Vector3d a = P.row(F(f, 0));
-        return Eigen::Vector3d(
-            (Eigen::Vector3d(P.row(F(f, 1))) - a).cross(Eigen::Vector3d(P.row(F(f, 2))) - a));
-      };
-      flipped[f] = !slivers_[f] && normal(setup_.V).dot(normal(X)) < 0;
-    }
-    std::vector<int> faces;
-    for (int f = 0; f < m; ++f)
-      if (flipped[f]) faces.push_back(f);
-    return faces;
-  };
+  auto inverted = [&] { return folded_faces(X); };
   std::vector<int> faces = inverted();
-  *initially = static_cast<int>(faces.size());
   // A round can trade folds for others elsewhere (when the targets themselves fold, at
   // extreme proportions): keep the best solution seen.
   Eigen::MatrixXd best = X, best_cut;
-  int fewest = *initially;
+  int fewest = static_cast<int>(faces.size());
   Eigen::VectorXd cut = Eigen::VectorXd::Zero(n);  // smoothing weight removed (< 0: added)
   std::vector<int> local(n, -1), members;
   for (int round = 0; round < 2 * kRounds + shape_rounds && !faces.empty(); ++round) {

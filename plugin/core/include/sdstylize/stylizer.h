@@ -132,10 +132,10 @@ class Stylizer {
   /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
   /// One pass of repair_folds from X; `around_head`: the regions do not grow into the vertices
-  /// bound to the head unless a fold is there. Returns the folds left; `initially` receives
-  /// those found.
-  int repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool around_head,
-                  int* initially) const;
+  /// bound to the head unless a fold is there. Returns the folds left.
+  int repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool around_head) const;
+  /// Faces of X whose normal turned by more than 90 degrees from the input's (slivers skipped).
+  std::vector<int> folded_faces(const Eigen::MatrixXd& X) const;
   /// measure_proportions of X (V or an output), on the weights' subdivision for a coarse mesh:
   /// the extents of its bones' regions, not of where its few vertices happen to lie.
   MeshProportions measure(const Vertices& X) const;
