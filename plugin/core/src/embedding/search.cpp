@@ -251,12 +251,15 @@ double snout_behind(const Context& c, int pelvis, int chest, int e, double H) {
   return std::min(1.0, std::max(0.0, -ahead) / (0.1 * H));
 }
 
+/// The mirror image of p in the mesh's mirror plane.
+Eigen::Vector3d reflect(const Context& c, const Eigen::Vector3d& p) {
+  return p - 2.0 * (c.mirror->normal.dot(p) - c.mirror->offset) * c.mirror->normal;
+}
+
 /// How far extremity b lies from the mirror image of extremity a (pair group g, chains of graph
 /// lengths da and db), less the reach of a posed arm.
 double mirror_offset(const Context& c, size_t g, int a, int b, double da, double db) {
-  const Eigen::Vector3d pa = c.center(c.ends[a]), pb = c.center(c.ends[b]);
-  const Eigen::Vector3d image =
-      pa - 2.0 * (c.mirror->normal.dot(pa) - c.mirror->offset) * c.mirror->normal;
+  const Eigen::Vector3d image = reflect(c, c.center(c.ends[a])), pb = c.center(c.ends[b]);
   const double reach = c.spec.biped && g == kBipedArms ? kArmPose * 0.5 * (da + db) : 0.0;
   return std::max(0.0, (image - pb).norm() - reach);
 }
@@ -274,10 +277,6 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
          unused = 0, pin = 0;
   std::array<double, 4> length = {0, 0, 0, 0};
   uint64_t used = 0;
-  auto reflect = [&](const Eigen::Vector3d& p) {
-    return Eigen::Vector3d(p -
-                           2.0 * (c.mirror->normal.dot(p) - c.mirror->offset) * c.mirror->normal);
-  };
   for (size_t g = 0; g < s.groups.size(); ++g) {
     const GroupSpec& gs = s.groups[g];
     const Junction& x = *j[gs.junction];
@@ -383,7 +382,8 @@ double penalty(const Context& c, const Frame& f, const Junction* j[2],
         const Eigen::Vector3d pa = c.center(c.ends[tail_appendages[a]]);
         const Eigen::Vector3d pb = c.center(c.ends[tail_appendages[b]]);
         const bool off_plane = std::abs(c.mirror->normal.dot(pa) - c.mirror->offset) > kEarSide * D;
-        if (off_plane && (reflect(pa) - pb).norm() < kEarPartner * D) thickness += kEarsOnTheTail;
+        if (off_plane && (reflect(c, pa) - pb).norm() < kEarPartner * D)
+          thickness += kEarsOnTheTail;
       }
   if (!s.biped) {
     if (group_ends[tail][0] >= 0)
