@@ -579,6 +579,12 @@ def measure(vertices: Array, skeleton: Skeleton, dominant: IntArray) -> Measured
     return Measured(float(np.ptp(along_up)), float(np.ptp(head)), float(np.ptp(body)))
 
 
+def head_share(vertices: Array, skeleton: Skeleton, dominant: IntArray) -> float:
+    """The bbox diagonal of the vertices mostly bound to the head over the whole mesh's."""
+    head = vertices[dominant == skeleton.head]
+    return float(np.linalg.norm(np.ptp(head, axis=0)) / np.linalg.norm(np.ptp(vertices, axis=0)))
+
+
 def body_width(vertices: Array, skeleton: Skeleton, dominant: IntArray) -> float:
     """W = max(measured body width, sum of the shoulder bones' mean lengths)."""
     shoulders = skeleton.symmetric_lengths()[skeleton.labels == "S"].sum()
@@ -1063,6 +1069,8 @@ def stylize(
         "input_measured_body_width_proportion": measured_in.body_width_proportion,
         "measured_head_proportion": measured_out.head_proportion,
         "measured_body_width_proportion": measured_out.body_width_proportion,
+        "head_share_growth": head_share(out, skeleton, binding.dominant)
+        / head_share(vertices, skeleton, binding.dominant),
         "inverted_faces": fold_count(vertices, out, faces),
         "marked_vertices": int(binding.marked.sum()),
         "relative_residual": residual,

@@ -147,7 +147,7 @@ def compare(character: Character, marks: bool, **params: float) -> float:
         "input_measured_body_width_proportion",
     ):
         assert report[name] == pytest.approx(expected[name], rel=1e-12, abs=0), name
-    for name in ("measured_head_proportion", "measured_body_width_proportion"):
+    for name in ("measured_head_proportion", "measured_body_width_proportion", "head_share_growth"):
         assert report[name] == pytest.approx(expected[name], rel=10 * TOLERANCE), name
     return difference
 

@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <string>
+
 using namespace sds;
 
 namespace {
@@ -88,6 +91,36 @@ TEST(Stylizer, LowerHeadProportionGivesABiggerHead) {
     EXPECT_GT(head_share, previous) << rho;
     previous = head_share;
   }
+}
+
+TEST(Stylizer, ReportsHowMuchTheHeadsShareOfTheFigureGrew) {
+  const StylizeSetup setup = test::ellipsoid_setup(3);
+  const Stylizer stylizer(setup);
+  const Rig& rig = stylizer.rig();
+  auto share = [&](const Vertices& V) {  // bbox diagonal of the head's vertices over the whole's
+    std::vector<Eigen::Index> head;
+    for (Eigen::Index i = 0; i < V.rows(); ++i)
+      if (rig.dominant_bone[i] == rig.skeleton.layout->head_bone) head.push_back(i);
+    const Vertices H = V(head, Eigen::all);
+    return (H.colwise().maxCoeff() - H.colwise().minCoeff()).norm() /
+           (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+  };
+  auto warned = [](const StylizeResult& r) {
+    return std::any_of(r.warnings.begin(), r.warnings.end(), [](const std::string& w) {
+      return w.find("the head grows only") != std::string::npos;
+    });
+  };
+  double previous = 0;
+  for (double rho : {3.0, 2.0, 1.5}) {
+    const StylizeResult r = stylizer.stylize({{rho, 0.0, 0.5}, 0.0, 0.0});
+    EXPECT_NEAR(r.head_share_growth, share(r.V) / share(setup.V), 1e-12);
+    EXPECT_GT(r.head_share_growth, previous);
+    EXPECT_FALSE(warned(r)) << "an explicit head_proportion is what the user asked for";
+    previous = r.head_share_growth;
+  }
+  // At the defaults, a head that grows less than kSdHeadShareGrowth times is reported.
+  const StylizeResult sd = stylizer.stylize({});
+  EXPECT_EQ(warned(sd), sd.head_share_growth < kSdHeadShareGrowth) << sd.head_share_growth;
 }
 
 TEST(Stylizer, RefusesBadParameters) {

@@ -62,6 +62,17 @@ MeshProportions measure_proportions(const Vertices& V, const Eigen::VectorXi& do
   return MeshProportions{height.length(), head.length(), width.length()};
 }
 
+double head_share(const Vertices& V, const std::vector<int>& head) {
+  if (head.empty() || V.rows() == 0) return 0.0;
+  Eigen::Vector3d lo = V.row(head[0]), hi = lo;
+  for (int i : head) {
+    lo = lo.cwiseMin(V.row(i).transpose());
+    hi = hi.cwiseMax(V.row(i).transpose());
+  }
+  const double whole = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+  return whole > 0 ? (hi - lo).norm() / whole : 0.0;
+}
+
 bool is_sliver_face(const Vertices& V, const Faces& F, Eigen::Index f) {
   const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
   const double longest =

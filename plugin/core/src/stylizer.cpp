@@ -325,6 +325,16 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   r.measured_input = measured_input_;
   r.measured_output = measure(r.V);
   r.inverted_faces = count_inverted_faces(setup_.V, r.V, setup_.F);
+  const double share = head_share(setup_.V, head_bound_);
+  r.head_share_growth = share > 0 ? head_share(r.V, head_bound_) / share : 0.0;
+  if (p.proportions.head == 0.0 && share > 0 && r.head_share_growth < kSdHeadShareGrowth) {
+    std::ostringstream s;
+    s.precision(3);
+    s << "the head grows only " << r.head_share_growth
+      << " times against the figure (a hat, a held prop or a long snout bound to the head keeps "
+         "it from growing more); a lower head_proportion makes it bigger";
+    r.warnings.push_back(s.str());
+  }
   return r;
 }
 

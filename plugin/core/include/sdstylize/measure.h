@@ -31,6 +31,10 @@ MeshProportions measure_proportions(const Vertices& V, const Rig& rig, const Bod
 MeshProportions measure_proportions(const Vertices& V, const Eigen::VectorXi& dominant,
                                     const SkeletonTemplate& t, const BodyAxes& axes);
 
+/// The head's share of the figure: the bounding-box diagonal of the `head` vertices of V over
+/// that of all of V (0 without head vertices).
+double head_share(const Vertices& V, const std::vector<int>& head);
+
 /// A sliver in V: its height is below 2% of its longest edge. Its normal turns over when a
 /// vertex crosses the near-straight opposite side by that height (CGAL's man has three, under
 /// 0.02% of its height thick), which no one sees: it is no fold.

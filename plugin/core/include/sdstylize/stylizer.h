@@ -92,11 +92,16 @@ struct StylizeResult {
   int inverted_faces = 0;        // folds left in the output (faces turned by over 90 degrees)
   int repaired_faces = 0;        // folds of the solve that the local repair removed
   double neck_lift = 0;          // radians: a quadruped's low head lifted (grounded_sd_head)
+  double head_share_growth = 0;  // head_share of the output over the input's
   double relative_residual = 0;  // |A x - b| / |b| of the solve
   int cg_iterations = 0;         // iterations of the iterative solve (0: direct)
   PhaseTimes times;              // weights/assembly/factor of the setup, solve of this call
   std::vector<std::string> warnings;
 };
+
+/// What SD means at head_proportion 0: the head's share of the figure (head_share) grows at
+/// least this many times. Where it does not, the result says so (a warning).
+constexpr double kSdHeadShareGrowth = 1.5;
 
 class Stylizer {
  public:
