@@ -18,7 +18,8 @@ TARGET = 0.9
 """The share of the corpus that must come out clean (issue 9)."""
 CLEAN = {
     "anubis_warrior", "battlemage", "boar", "bull", "camel", "donkey", "fox", "giraffe",
-    "gladiator", "horse", "indian_archer", "indian_horseman", "lion", "mummy", "ortnok",
+    "gladiator", "horse", "indian_archer", "indian_horseman", "lion", "minetest_player", "mummy",
+    "ortnok",
     "princess", "rhino", "roman_cavalry", "roman_general", "sarge", "shaman", "sheep", "shevaar",
     "taman", "tribune", "ufo_soldier", "valkyrie", "war_elephant", "wild_sow",
 }  # fmt: skip
@@ -94,6 +95,23 @@ def test_a_box_figure_keeps_a_vertex_per_corner_of_each_side():
     assert len(vertices) == 168 and len(np.unique(vertices, axis=0)) < len(vertices) / 2
 
 
+def test_a_box_figure_is_rigged_by_its_boxes(runs: dict[str, quality.Run]):
+    """The player's boxes: legs x in [-2.1, 0] and [0, 2.1] up to y 6.3, the torso to 12.6, the
+    arms against its sides (|x| 2.1 to 4.2), the head up to 16.8."""
+    run = runs["minetest_player"]
+    assert run.skeleton is not None, run.error
+    joints = run.skeleton.joints
+    for side, sign in (("l", 1.0), ("r", -1.0)):
+        for joint in ("hip", "knee", "ankle", "toe"):
+            x, y, _ = joints[f"{side}_{joint}"] * [sign, 1, 1]
+            assert 0 < x < 2.1 and 0 <= y <= 6.3, (side, joint)
+        for joint in ("shoulder", "elbow", "wrist", "hand"):
+            x, y, _ = joints[f"{side}_{joint}"] * [sign, 1, 1]
+            assert 2.1 < x < 4.2 and 6.3 <= y <= 12.6, (side, joint)
+    assert 6.3 < joints["pelvis"][1] < joints["neck"][1] < 12.6
+    assert 12.6 - 0.5 < joints["head"][1] < joints["head_top"][1] <= 16.8
+
+
 @pytest.mark.parametrize("name", sorted(CLEAN))
 def test_the_clean_characters_stay_clean(runs: dict[str, quality.Run], name: str):
     run = runs[name]
@@ -103,7 +121,7 @@ def test_the_clean_characters_stay_clean(runs: dict[str, quality.Run], name: str
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 9 stays open: 29 of 36 clean (refusals, the pig's low head, a trunk head, props "
+    reason="issue 9 stays open: 30 of 36 clean (a refusal, the pig's low head, a trunk head, props "
     "counted in the head)",
 )
 def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quality.Run]):

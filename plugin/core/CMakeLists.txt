@@ -1,6 +1,7 @@
 add_library(sdstylize_core STATIC
   src/bone_heat.cpp
   src/bvh.cpp
+  src/embedding/block_figure.cpp
   src/embedding/distance_field.cpp
   src/embedding/embed_skeleton.cpp
   src/embedding/medial_graph.cpp

@@ -3,6 +3,7 @@
 // characters built from primitives, under rotations, mirrors, rescaling, winding flips, extra
 // components, holes and hints.
 #include "sdstylize/embedding.h"
+#include "sdstylize/weld.h"
 #include "shapes.h"
 
 #include <gtest/gtest.h>
@@ -535,4 +536,133 @@ TEST(Embedding, RefusesWhatItCannotUse) {
   o = quick();
   o.pinned["tentacle"] = {0, 0, 0};
   EXPECT_THROW(embed_skeleton(c.mesh.V, c.mesh.F, o), Error);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Block figures
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+
+/// An axis-aligned box, outward (inward if `flip`): 8 corners, 12 triangles.
+test::Mesh box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, bool flip = false) {
+  test::Mesh m;
+  m.V.resize(8, 3);
+  for (int i = 0; i < 8; ++i)
+    m.V.row(i) << (i & 1 ? hi : lo).x(), (i & 2 ? hi : lo).y(), (i & 4 ? hi : lo).z();
+  m.F.resize(12, 3);
+  m.F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6,
+      1, 3, 5, 3, 7, 5;
+  if (flip) m.F.col(1).swap(m.F.col(2));
+  return m;
+}
+
+/// A Minecraft-style avatar, in its pixels, standing on y = 0 and facing +z: legs 4 x 12 x 4,
+/// a torso 8 x 12 x 4, arms 4 x 12 x 4 hanging at its sides (or held out, `t_pose`), a head of
+/// 8 x 8 x 8 and, with `hat`, a second skin half a pixel over the head, as avatars have. Every
+/// box touches its neighbours; the right arm is mirrored from the left, its winding flipped.
+struct BlockFigure {
+  test::Mesh mesh;
+  std::map<std::string, std::pair<Eigen::Vector3d, Eigen::Vector3d>> boxes;
+};
+BlockFigure block_figure(bool t_pose = false, bool hat = false) {
+  BlockFigure b;
+  b.boxes = {{"l_leg", {{0, 0, -2}, {4, 12, 2}}},   {"r_leg", {{-4, 0, -2}, {0, 12, 2}}},
+             {"torso", {{-4, 12, -2}, {4, 24, 2}}}, {"head", {{-4, 24, -4}, {4, 32, 4}}},
+             {"l_arm", {{4, 12, -2}, {8, 24, 2}}},  {"r_arm", {{-8, 12, -2}, {-4, 24, 2}}}};
+  if (t_pose) {
+    b.boxes["l_arm"] = {{4, 20, -2}, {16, 24, 2}};
+    b.boxes["r_arm"] = {{-16, 20, -2}, {-4, 24, 2}};
+  }
+  for (const auto& [name, range] : b.boxes) {
+    const test::Mesh part = box(range.first, range.second, name == "r_arm");
+    b.mesh = b.mesh.V.rows() ? test::merge(b.mesh, part) : part;
+  }
+  if (hat) b.mesh = test::merge(b.mesh, box({-4.5, 23.5, -4.5}, {4.5, 32.5, 4.5}));
+  return b;
+}
+
+bool inside(const Eigen::Vector3d& p, const std::pair<Eigen::Vector3d, Eigen::Vector3d>& range) {
+  return (p.array() >= range.first.array() - 1e-9).all() &&
+         (p.array() <= range.second.array() + 1e-9).all();
+}
+
+/// Every joint in the box it belongs to, the head bone up the head, the toes ahead.
+void expect_block_biped(const Skeleton& s, const BlockFigure& b, const Eigen::Matrix3d& R) {
+  ASSERT_EQ(s.layout, &biped_template());
+  auto joint = [&](const char* name) {
+    return Eigen::Vector3d(R.transpose() * s.joints.row(s.layout->joint_index(name)).transpose());
+  };
+  for (const char* j : {"pelvis", "spine", "neck"})
+    EXPECT_TRUE(inside(joint(j), b.boxes.at("torso"))) << j;
+  for (const char* j : {"head", "head_top"}) EXPECT_TRUE(inside(joint(j), b.boxes.at("head"))) << j;
+  for (const std::string side : {"l", "r"}) {
+    for (const char* j : {"_shoulder", "_elbow", "_wrist", "_hand"})
+      EXPECT_TRUE(inside(joint((side + j).c_str()), b.boxes.at(side + "_arm"))) << side + j;
+    for (const char* j : {"_hip", "_knee", "_ankle", "_toe"})
+      EXPECT_TRUE(inside(joint((side + j).c_str()), b.boxes.at(side + "_leg"))) << side + j;
+    EXPECT_GT(joint((side + "_toe").c_str()).z(), joint((side + "_ankle").c_str()).z());
+  }
+  EXPECT_GT((joint("head_top") - joint("head")).y(), 0.9 * 8);
+  for (int j = 0; j < s.layout->bone_count(); ++j) EXPECT_GT(s.length(j), 0.1) << j;
+}
+
+}  // namespace
+
+TEST(BlockFigure, LaysTheBipedOnTheBoxesOfAnAvatar) {
+  for (bool t_pose : {false, true})
+    for (bool hat : {false, true}) {
+      SCOPED_TRACE(testing::Message() << "t_pose " << t_pose << " hat " << hat);
+      const BlockFigure b = block_figure(t_pose, hat);
+      const std::optional<Skeleton> s = block_figure_skeleton(b.mesh.V, b.mesh.F, "auto", "auto");
+      ASSERT_TRUE(s);
+      expect_block_biped(*s, b, Eigen::Matrix3d::Identity());
+      // Welded, the walls two boxes share are there once: the same boxes.
+      const WeldedMesh w = weld_vertices(b.mesh.V, b.mesh.F);
+      const std::optional<Skeleton> welded = block_figure_skeleton(w.V, w.F, "auto", "auto");
+      ASSERT_TRUE(welded);
+      EXPECT_LT((welded->joints - s->joints).cwiseAbs().maxCoeff(), 1e-12);
+    }
+}
+
+TEST(BlockFigure, FindsItsUpAxisAndTakesTheFacingGiven) {
+  // Lying along +z, facing -y: x -> x, y -> z, z -> -y.
+  Eigen::Matrix3d R;
+  R << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  BlockFigure b = block_figure();
+  for (Eigen::Index i = 0; i < b.mesh.V.rows(); ++i)
+    b.mesh.V.row(i) = (R * b.mesh.V.row(i).transpose()).transpose();
+  const std::optional<Skeleton> s = block_figure_skeleton(b.mesh.V, b.mesh.F, "auto", "-Y");
+  ASSERT_TRUE(s);
+  expect_block_biped(*s, b, R);
+  EXPECT_FALSE(block_figure_skeleton(b.mesh.V, b.mesh.F, "+Y", "auto"));
+}
+
+TEST(BlockFigure, IsNoneForOtherShapes) {
+  const BlockFigure b = block_figure();
+  // A sphere's faces are not axis-aligned; a box alone, or a figure without its head, is no
+  // avatar.
+  const test::Mesh sphere = test::icosphere(2);
+  EXPECT_FALSE(block_figure_skeleton(sphere.V, sphere.F, "auto", "auto"));
+  const test::Mesh one = box({0, 0, 0}, {1, 2, 1});
+  EXPECT_FALSE(block_figure_skeleton(one.V, one.F, "auto", "auto"));
+  test::Mesh headless;
+  for (const auto& [name, range] : b.boxes)
+    if (name != "head") {
+      const test::Mesh part = box(range.first, range.second);
+      headless = headless.V.rows() ? test::merge(headless, part) : part;
+    }
+  EXPECT_FALSE(block_figure_skeleton(headless.V, headless.F, "auto", "auto"));
+}
+
+TEST(Embedding, FitsABlockFigureByItsBoxes) {
+  // Welded, its touching boxes are one slab, which the search fits badly (the legs fuse):
+  // the boxes' layout gives the biped, and the note says so.
+  const BlockFigure b = block_figure(false, true);
+  const WeldedMesh w = weld_vertices(b.mesh.V, b.mesh.F);
+  const Embedding e = embed_skeleton(w.V, w.F, quick());
+  expect_block_biped(e.skeleton, b, Eigen::Matrix3d::Identity());
+  bool noted = false;
+  for (const std::string& n : e.notes) noted = noted || n.find("block figure") != std::string::npos;
+  EXPECT_TRUE(noted);
 }

@@ -10,6 +10,7 @@
 #include "sdstylize/types.h"
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -76,8 +77,19 @@ struct Embedding {
 /// a rider; see embedding/embed_skeleton.cpp) are left out of it, with a note. When no template
 /// fits plausibly even so, the quadruped least badly, a quadruped fitted to the largest
 /// component alone (a mount under its rider, kFigureArea) is returned if it is plausible, with
-/// a note.
+/// a note; failing that, unless the quadruped is asked for, the biped of a block figure
+/// (block_figure_skeleton, cost 0), with a note.
 Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptions& options = {});
+
+/// The biped of a block figure (Minetest-, Minecraft- and Roblox-style avatars): every face in
+/// a coordinate plane, the volume made of boxes (cells of the grid of the vertices'
+/// coordinates, joined where no face parts them) of which six are laid out as a head on a
+/// torso, two legs under it and two arms against its sides (hanging or held out). The joints
+/// lie on the boxes' axes. `up` and `facing` are "auto" or axes like "+Y"; an auto up is the one
+/// the layout reads in, an auto facing the positive direction of the axis across the arms and
+/// legs. nullopt when the mesh is no such figure.
+std::optional<Skeleton> block_figure_skeleton(const Vertices& V, const Faces& F,
+                                              const std::string& up, const std::string& facing);
 
 // ---------------------------------------------------------------------------------------------
 // Building blocks, in pipeline order.

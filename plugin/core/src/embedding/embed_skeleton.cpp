@@ -382,6 +382,19 @@ Embedding embed_skeleton(const Vertices& V, const Faces& F, const EmbeddingOptio
       best = std::move(alone);
     }
   }
+  // A block figure's touching boxes fuse into one slab that no template fits: its boxes' layout
+  // gives the biped instead.
+  if (!best.plausible() && options.skeleton_template != "quadruped")
+    if (std::optional<Skeleton> blocks = block_figure_skeleton(V, F, options.up, options.facing)) {
+      best.notes.insert(best.notes.begin(),
+                        "no template fits the whole mesh (cost " + format(best.cost) +
+                            "): it is a block figure, and the biped is laid on its boxes (head, "
+                            "torso, arms and legs)");
+      best.skeleton = std::move(*blocks);
+      best.cost = 0;
+      best.cost_terms.clear();
+      best.symmetric = false;
+    }
   best.timings.total = seconds_since(start);
   return best;
 }
