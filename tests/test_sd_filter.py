@@ -27,7 +27,7 @@ from sdfilter import (
     stylize,
     uniform_laplacian,
 )
-from sdstylize import geometry
+from sdstylize import geometry, quality
 from sdstylize.procedural import mirror_map
 
 
@@ -319,6 +319,27 @@ def test_no_folds_on_the_sample_characters(name, rho):
     _, r, out = stylize(character, ms, head_proportion=rho)
     assert inverted_faces(before, out, faces) == 0
     assert r["inverted_faces"] == 0
+
+
+@pytest.mark.parametrize("name", ["armadillo", "cow"])
+def test_a_dense_mesh_at_the_lowest_head_proportion_keeps_its_surface_the_right_way_out(name):
+    """At head_proportion 1.5, with the automatic skeleton, the targets fold the shoulders
+    under the head (575 of the Armadillo's 52,000 faces were left folded, 29 of the cow's
+    5,804): stiffened toward the input's shape there, as on coarse meshes, the folds fall
+    under the corpus check's 0.1% (33 and 3) without crushing the surface."""
+    character = cgal(name)
+    ms = mesh_set(character)
+    before = ms.current_mesh().vertex_matrix().copy()
+    faces = ms.current_mesh().face_matrix()
+    report = ms.apply_filter(sdstylize.FILTER, head_proportion=1.5)
+    after = ms.current_mesh().vertex_matrix()
+    folds = inverted_faces(before, after, faces)
+    assert folds == report["inverted_faces"]
+    assert folds <= quality.FOLD_SHARE * len(faces), f"{folds} of {len(faces)} faces folded"
+    size = np.ptp(after, axis=0).max() / np.ptp(before, axis=0).max()
+    area_in = np.linalg.norm(quality.face_normals(before, faces), axis=1) * size**2
+    area_out = np.linalg.norm(quality.face_normals(after, faces), axis=1)
+    assert (area_out < 0.05 * area_in).mean() <= 0.005, "faces crushed"
 
 
 def test_reports_the_measured_proportions_next_to_the_skeletons():

@@ -386,11 +386,14 @@ int Stylizer::repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const {
 int Stylizer::repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool around_head) const {
   constexpr int kRounds = 8;  // smoothing cut to 4^-8 of its weight at most, or stiffened
   const int n = static_cast<int>(X.rows());
-  // Stiffened toward the input's shape, to 4^11 times the data, on a coarse mesh only: on a
-  // dense one the local scale of a folded solution varies from vertex to vertex and the
-  // surface crumples (the CGAL bull's head at rho_H 1.5).
+  // Stiffened toward the input's shape, to 4^11 times the data, where the rounds before leave
+  // folds: on a coarse mesh always, on a dense one where they are more than specks (over
+  // kFoldShare of the faces). There the region grows over most of the body and then shows
+  // the input's own detail at the solution's scale (the CGAL bull's facets at rho_H 1.5), but
+  // the surface is no longer turned inside out: with the automatic skeletons the folds left
+  // went from 564 / 1496 / 575 (bull, diplodocus, Armadillo) to 13 / 61 / 33.
   const bool coarse = n < kWeightVertices;
-  const int shape_rounds = coarse ? 12 : 0;
+  constexpr int shape_rounds = 12;
   auto inverted = [&] { return folded_faces(X); };
   std::vector<int> faces = inverted();
   // A round can trade folds for others elsewhere (when the targets themselves fold, at
@@ -420,6 +423,7 @@ int Stylizer::repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool aro
         fewest = 0;
         break;
       }
+      if (!coarse && fewest <= kFoldShare * static_cast<double>(setup_.F.rows())) break;
     }
     if (round == kRounds || round == 2 * kRounds) {
       X = shape ? best_cut : best;

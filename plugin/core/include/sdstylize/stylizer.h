@@ -33,6 +33,10 @@ constexpr double kSmoothingVertices = 25000.0;
 /// Separate parts smaller than this share of the surface (eyes, teeth) follow their bones only.
 constexpr double kSmallPart = 0.01;
 
+/// Folds on fewer than this share of the faces are specks (the corpus check's "no folds"): a
+/// dense mesh's fold repair stops short of reshaping most of its body for them.
+constexpr double kFoldShare = 0.001;
+
 /// Above this many vertices the energy is solved by preconditioned CG (EnergySolve::Iterative),
 /// below it by a direct factorization of A.
 constexpr int kIterativeSolveVertices = 150000;
