@@ -136,9 +136,10 @@ class Stylizer {
   /// on coarse meshes whose smoothing is all but gone): then the region is stiffened instead,
   /// by 4x more each round, toward smoothness; where that leaves folds that untangling cannot
   /// remove, again from the cut's best, toward the input's shape at the solution's local scale
-  /// (local_scale, coarse meshes). Folds left after that are flattened on a coarse mesh
-  /// (flatten), then untangled vertex by vertex (untangle). The
-  /// global factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
+  /// (local_scale; on a dense mesh only where over kFoldShare of its faces fold). Folds left
+  /// after that are flattened on a coarse mesh (flatten), then untangled vertex by vertex
+  /// (untangle). The global factorization is untouched, so a re-solve stays fast. Returns the
+  /// faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
   /// One pass of repair_folds from X; `around_head`: the regions do not grow into the vertices
   /// bound to the head unless a fold is there. Returns the folds left.
