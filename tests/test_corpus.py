@@ -17,7 +17,8 @@ from sdstylize import FILTER, corpus, load, quality, render
 TARGET = 0.9
 """The share of the corpus that must come out clean (issue 9)."""
 CLEAN = {
-    "anubis_warrior", "battlemage", "boar", "bull", "camel", "donkey", "fox", "giraffe",
+    "anubis_warrior", "battlemage", "behemoth", "boar", "bull", "camel", "donkey", "fox",
+    "giraffe",
     "gladiator", "horse", "indian_archer", "indian_horseman", "lion", "minetest_player", "mummy",
     "ortnok",
     "princess", "rhino", "roman_cavalry", "roman_general", "sarge", "shaman", "sheep", "shevaar",
@@ -121,7 +122,7 @@ def test_the_clean_characters_stay_clean(runs: dict[str, quality.Run], name: str
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 9 stays open: 30 of 36 clean (a refusal, the pig's low head, a trunk head, props "
+    reason="issue 9 stays open: 31 of 36 clean (a refusal, the pig's low head, a trunk head, props "
     "counted in the head)",
 )
 def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quality.Run]):
@@ -217,6 +218,21 @@ def test_a_biped_s_head_bone_points_up(runs: dict[str, quality.Run], name: str):
     head = run.skeleton.joints["head_top"] - run.skeleton.joints["head"]
     assert head @ up > 0.5 * np.linalg.norm(head)
     assert run.skeleton.joints["neck"] @ up < run.skeleton.joints["head"] @ up
+
+
+def test_a_hunched_biped_s_head_bone_goes_through_its_head(runs: dict[str, quality.Run]):
+    """The behemoth holds his horned head ahead of his shoulders, over no neck: the slices down
+    from a horn widen into his hump all the way to the shoulders. Read from the widest slice,
+    his head bone went up through the hump behind his head (its top 0.02 of his height ahead
+    of the shoulders' middle, against his face's 0.15 to 0.4), and his head share grew 1.47
+    times; read from the top of his head, 1.67."""
+    run = runs["behemoth"]
+    assert run.skeleton is not None, run.error
+    joints = run.skeleton.joints
+    height = quality.height(run.before, render.axis("+Y"))
+    shoulders = 0.5 * (joints["l_shoulder"] + joints["r_shoulder"])
+    assert joints["head_top"][2] - shoulders[2] > 0.08 * height  # MegaGlest units face +z
+    assert run.quality.head_share_ratio >= quality.HEAD_SHARE_GROWTH
 
 
 @pytest.mark.parametrize("name", [c.name for c in corpus.CHARACTERS if c.template == "biped"])

@@ -526,9 +526,10 @@ void place_biped_arm(Placer& P, const Axis& arm, int root, const std::string& si
 /// by 30% above the neck's narrowest slice, the neck's base where they have doubled below it;
 /// the head top is where the vertical through the skull's widest slice leaves the head (between
 /// ears or horns), a twentieth of the head inside. A head that merges into the body before any
-/// neck narrows (slices suddenly 2.5 times wider) has no measurable chin: the head joint then
-/// goes a quarter of the way from the shoulders' height to the crown, below the crown, and the
-/// neck to the middle of the torso's slice at the shoulders' height. With `from_midline` the
+/// neck narrows (slices suddenly 2.5 times wider), or whose widest slice lies at the shoulders
+/// (a hunched head merging into the hump), has no measurable chin: the head joint then goes a
+/// quarter of the way from the shoulders' height to the crown, below the crown, and the neck
+/// to the middle of the torso's slice at the shoulders' height. With `from_midline` the
 /// slices start from the crown between the ears, over the shoulders' middle, not from the head
 /// chain's end.
 void place_biped_head(Placer& P, const Axis& head, double shoulder_height,
@@ -576,8 +577,13 @@ void place_biped_head(Placer& P, const Axis& head, double shoulder_height,
     else if (area[k] < 0.8 * area[skull])
       break;
   }
-  if (n < 3 || merged || k == n) {
-    const int last = std::max(0, std::min(k, n) - 1);
+  // A hunched figure's head, held forward, merges into its hump with no neck between: the
+  // slices widen all the way down, and the widest lies at the shoulders, no skull (the
+  // behemoth's, whose head bone then went up through his hump). Then the head is read as a
+  // merged one, from the slice below its top (the top slice is a horn's or an ear's tip).
+  const bool no_skull = n >= 3 && P.up.dot(centre[skull]) <= shoulder_height;
+  if (n < 3 || merged || k == n || no_skull) {
+    const int last = no_skull ? 1 : std::max(0, std::min(k, n) - 1);
     const Eigen::Vector3d top_slice = n > 0 ? centre[last] : start;
     Eigen::Vector3d crown = exit_point(P.field, top_slice, P.up, P.height);
     const double span = std::max(0.0, P.up.dot(crown) - shoulder_height);
