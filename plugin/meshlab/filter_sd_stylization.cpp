@@ -463,7 +463,8 @@ std::map<std::string, QVariant> FilterSDStylizationPlugin::stylize(const RichPar
       {"body_to_feet_proportion", a.body_to_feet()},
       {"body_width_proportion", a.body_width_ratio()},
       {"input_head_proportion", r.input_proportions.head()},
-      // The head's share of the figure (bbox diagonals), output over input: >= 1.5 at head 0.
+      // The head's share of the figure (bbox diagonals), output over input; below 1.5 at
+      // head 0 the log says so.
       {"head_share_growth", r.head_share_growth},
       // An explicit head_proportion at or above the input's own: the head does not grow.
       {"head_proportion_looser_than_input",

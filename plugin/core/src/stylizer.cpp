@@ -227,6 +227,7 @@ Stylizer::Stylizer(StylizeSetup setup) : setup_(std::move(setup)) {
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     if (rig_.dominant_bone[i] == setup_.skeleton.layout->head_bone)
       head_bound_.push_back(static_cast<int>(i));
+  head_share_ = head_share(V, head_bound_);
   times_.weights = clock.lap();
 
   // A = w_p I + w_fH D_H + w_fL D_L + w_a D_a + w_s L^T W L (normal equations of Eq. 14).
@@ -325,9 +326,8 @@ StylizeResult Stylizer::stylize(const StylizeParameters& p) const {
   r.measured_input = measured_input_;
   r.measured_output = measure(r.V);
   r.inverted_faces = count_inverted_faces(setup_.V, r.V, setup_.F);
-  const double share = head_share(setup_.V, head_bound_);
-  r.head_share_growth = share > 0 ? head_share(r.V, head_bound_) / share : 0.0;
-  if (p.proportions.head == 0.0 && share > 0 && r.head_share_growth < kSdHeadShareGrowth) {
+  r.head_share_growth = head_share_ > 0 ? head_share(r.V, head_bound_) / head_share_ : 0.0;
+  if (p.proportions.head == 0.0 && head_share_ > 0 && r.head_share_growth < kSdHeadShareGrowth) {
     std::ostringstream s;
     s.precision(3);
     s << "the head grows only " << r.head_share_growth

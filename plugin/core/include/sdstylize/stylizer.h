@@ -173,6 +173,7 @@ class Stylizer {
   BodyAxes axes_;
   MeshProportions measured_input_;
   std::vector<int> head_bound_;  // vertices whose dominant bone is the head
+  double head_share_ = 0;        // head_share of the input
   // A coarse mesh is measured on the subdivision its weights were solved on, with its bones.
   int measure_levels_ = 0;
   Eigen::VectorXi fine_dominant_;

@@ -124,66 +124,65 @@ std::vector<Block> axis_aligned_blocks(const Vertices& V, const Faces& F) {
     return covered[a][side(a, c)] != 0;
   };
 
+  // Fills from `stack` across uncovered sides into the cells `take` accepts (and marks).
+  auto flood = [&](std::vector<int> stack, auto&& take) {
+    while (!stack.empty()) {
+      const int i = stack.back();
+      stack.pop_back();
+      const Eigen::Vector3i c = cell_of(i);
+      for (int a = 0; a < 3; ++a)
+        for (int step : {-1, 1}) {
+          Eigen::Vector3i n = c;
+          n[a] += step;
+          if (n[a] < 0 || n[a] >= cells[a] || between(a, c, step)) continue;
+          if (take(index(n))) stack.push_back(index(n));
+        }
+    }
+  };
+
   // Outside: what the grid's border reaches through uncovered sides. Orientation plays no part,
   // so a wall two boxes share may be there once or twice, and boxes may overlap.
   std::vector<char> inside(count, 1);
-  std::vector<int> stack;
+  std::vector<int> border;
   for (int i = 0; i < count; ++i) {
     const Eigen::Vector3i c = cell_of(i);
     for (int a = 0; a < 3 && inside[i]; ++a)
       if ((c[a] == 0 && !between(a, c, -1)) || (c[a] == cells[a] - 1 && !between(a, c, 1))) {
         inside[i] = 0;
-        stack.push_back(i);
+        border.push_back(i);
       }
   }
-  while (!stack.empty()) {
-    const int i = stack.back();
-    stack.pop_back();
-    const Eigen::Vector3i c = cell_of(i);
-    for (int a = 0; a < 3; ++a)
-      for (int step : {-1, 1}) {
-        Eigen::Vector3i n = c;
-        n[a] += step;
-        if (n[a] < 0 || n[a] >= cells[a] || between(a, c, step)) continue;
-        const int j = index(n);
-        if (!inside[j]) continue;
-        inside[j] = 0;
-        stack.push_back(j);
-      }
-  }
+  flood(std::move(border), [&](int j) {
+    if (!inside[j]) return false;
+    inside[j] = 0;
+    return true;
+  });
 
+  // Blocks: the inside cells joined across uncovered sides.
   std::vector<int> block(count, -1);
-  std::vector<Block> blocks;
+  int block_count = 0;
   for (int seed = 0; seed < count; ++seed) {
     if (!inside[seed] || block[seed] >= 0) continue;
-    Block b;
-    std::vector<int> stack{seed};
-    block[seed] = static_cast<int>(blocks.size());
-    while (!stack.empty()) {
-      const int i = stack.back();
-      stack.pop_back();
-      const Eigen::Vector3i c = cell_of(i);
-      Eigen::Vector3d lo, hi;
-      for (int a = 0; a < 3; ++a) {
-        lo[a] = lines[a][c[a]];
-        hi[a] = lines[a][c[a] + 1];
-      }
-      b.lo = b.lo.cwiseMin(lo);
-      b.hi = b.hi.cwiseMax(hi);
-      b.volume += (hi - lo).prod();
-      for (int a = 0; a < 3; ++a)
-        for (int step : {-1, 1}) {
-          Eigen::Vector3i n = c;
-          n[a] += step;
-          if (n[a] < 0 || n[a] >= cells[a]) continue;
-          const int j = index(n);
-          if (!inside[j] || block[j] >= 0) continue;
-          if (between(a, c, step)) continue;  // a face between them
-          block[j] = block[seed];
-          stack.push_back(j);
-        }
+    const int id = block[seed] = block_count++;
+    flood({seed}, [&](int j) {
+      if (!inside[j] || block[j] >= 0) return false;
+      block[j] = id;
+      return true;
+    });
+  }
+  std::vector<Block> blocks(block_count);
+  for (int i = 0; i < count; ++i) {
+    if (block[i] < 0) continue;
+    const Eigen::Vector3i c = cell_of(i);
+    Eigen::Vector3d lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = lines[a][c[a]];
+      hi[a] = lines[a][c[a] + 1];
     }
-    blocks.push_back(b);
+    Block& b = blocks[block[i]];
+    b.lo = b.lo.cwiseMin(lo);
+    b.hi = b.hi.cwiseMax(hi);
+    b.volume += (hi - lo).prod();
   }
   return blocks;
 }
