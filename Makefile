@@ -29,6 +29,7 @@ bench: setup fuzz test-sanitize
 	$(PY) bench/run.py
 	$(PY) bench/proxy.py
 	$(PY) bench/embedding_accuracy.py --out bench/embedding.md
+	$(PY) bench/folds.py
 	$(PY) bench/corpus.py
 	$(PY) bench/rig.py
 

@@ -272,17 +272,6 @@ coarse mesh), which the smoothing cut cannot repair: the region is stiffened tow
 input's shape instead (docs/algorithm.md, section 7)."""
 
 
-def crushed_share(before: np.ndarray, after: np.ndarray, faces: np.ndarray) -> float:
-    """The share of faces whose output area is under 5% of their input area, scaled by the
-    square of the output's size over the input's (largest bbox side): a fold repair that
-    collapses a region into a spike or a sheet crushes its faces."""
-    size = np.ptp(after, axis=0).max() / np.ptp(before, axis=0).max()
-    area_in = np.linalg.norm(quality.face_normals(before, faces), axis=1) * size**2
-    area_out = np.linalg.norm(quality.face_normals(after, faces), axis=1)
-    real = area_in > 0
-    return float((area_out[real] < 0.05 * area_in[real]).mean())
-
-
 @pytest.mark.parametrize("name", FOLDED)
 def test_folded_targets_are_repaired_without_crushing_the_surface(
     runs: dict[str, quality.Run], name: str
@@ -292,7 +281,7 @@ def test_folded_targets_are_repaired_without_crushing_the_surface(
     assert run.quality.no_folds, f"{run.quality.folds} of {run.quality.faces} faces folded"
     # Stiffened toward smoothness alone, as before, the pig's legs collapsed into spikes and
     # the elephant's shoulders into sheets: 3% and 5% of their faces crushed.
-    assert crushed_share(run.before, run.after, run.faces) <= 0.005
+    assert quality.crushed_share(run.before, run.after, run.faces) <= 0.005
 
 
 @pytest.mark.parametrize("name", ["pig", "boar", "giraffe"])
@@ -327,4 +316,4 @@ def test_at_the_papers_lowest_head_proportion_the_body_keeps_its_form(name: str)
     after = meshes.current_mesh().vertex_matrix()
     folds = quality.inverted_faces(before, after, faces)
     assert folds <= quality.FOLD_SHARE * len(faces), f"{folds} of {len(faces)} faces folded"
-    assert crushed_share(before, after, faces) <= 0.005
+    assert quality.crushed_share(before, after, faces) <= 0.005

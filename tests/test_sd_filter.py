@@ -336,10 +336,7 @@ def test_a_dense_mesh_at_the_lowest_head_proportion_keeps_its_surface_the_right_
     folds = inverted_faces(before, after, faces)
     assert folds == report["inverted_faces"]
     assert folds <= quality.FOLD_SHARE * len(faces), f"{folds} of {len(faces)} faces folded"
-    size = np.ptp(after, axis=0).max() / np.ptp(before, axis=0).max()
-    area_in = np.linalg.norm(quality.face_normals(before, faces), axis=1) * size**2
-    area_out = np.linalg.norm(quality.face_normals(after, faces), axis=1)
-    assert (area_out < 0.05 * area_in).mean() <= 0.005, "faces crushed"
+    assert quality.crushed_share(before, after, faces) <= 0.005
 
 
 def test_reports_the_measured_proportions_next_to_the_skeletons():

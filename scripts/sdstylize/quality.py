@@ -255,6 +255,17 @@ def sliver_faces(vertices: Array, faces: NDArray[np.int64]) -> NDArray[np.bool_]
     return np.linalg.norm(face_normals(vertices, faces), axis=1) < SLIVER * longest
 
 
+def crushed_share(before: Array, after: Array, faces: NDArray[np.int64]) -> float:
+    """The share of faces whose output area is under 5% of their input area, scaled by the
+    square of the output's size over the input's (largest bbox side): a fold repair that
+    collapses a region into a spike or a sheet crushes its faces."""
+    size = np.ptp(after, axis=0).max() / np.ptp(before, axis=0).max()
+    area_in = np.linalg.norm(face_normals(before, faces), axis=1) * size**2
+    area_out = np.linalg.norm(face_normals(after, faces), axis=1)
+    real = area_in > 0
+    return float((area_out[real] < 0.05 * area_in[real]).mean())
+
+
 def inverted_faces(before: Array, after: Array, faces: NDArray[np.int64]) -> int:
     """Faces of non-zero area whose normal turned by more than 90 degrees, input slivers aside."""
     n0, n1 = face_normals(before, faces), face_normals(after, faces)
