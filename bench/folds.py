@@ -2,10 +2,12 @@
 
     .venv/bin/python bench/folds.py
 
-Two tables of folded faces (sdstylize.quality.inverted_faces, the corpus check's measure):
-- the CGAL samples with their automatic skeletons at head_proportion 1.5, the low end of the
-  paper's range, with the share of faces crushed to under 5% of their scaled area;
-- every corpus character at each end of each proportion parameter.
+Two tables of folded faces (sdstylize.quality.inverted_faces, the corpus check's measure) at
+each end of each proportion parameter:
+- the CGAL samples with their automatic skeletons, with the share of faces crushed to under
+  5% of their scaled area at head_proportion 1.5, the low end of the paper's range (where the
+  head is biggest and the body smallest);
+- every corpus character.
 """
 
 from __future__ import annotations
@@ -42,25 +44,29 @@ def run(path: Path, **params: float) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def main() -> None:
     load()
+    ends = [(p, v) for p, values in ENDS.items() for v in values]
+    header = " | ".join(f"{p} {v:g}" for p, v in ends)
     lines = [
-        "CGAL samples, automatic skeleton, head_proportion 1.5:",
+        "CGAL samples, automatic skeleton, folded faces at each end of each parameter:",
         "",
-        "| mesh | faces | folded | crushed |",
-        "|---|---:|---:|---:|",
+        f"| mesh | faces | {header} | crushed at head_proportion 1.5 |",
+        "|---|" + "---:|" * (len(ends) + 2),
     ]
     for name in SAMPLES:
-        result = run(CGAL / f"{name}.off", head_proportion=1.5)
-        if result is None:
-            lines.append(f"| {name} | | refused | |")
-            continue
-        before, after, faces = result
-        folds = quality.inverted_faces(before, after, faces)
-        crushed = quality.crushed_share(before, after, faces)
-        lines.append(f"| {name} | {len(faces):,} | {folds} | {100 * crushed:.2f}% |")
+        cells, crushed, faces = [], "", 0
+        for parameter, value in ends:
+            result = run(CGAL / f"{name}.off", **{parameter: value})
+            if result is None:
+                cells.append("refused")
+                continue
+            faces = len(result[2])
+            cells.append(str(quality.inverted_faces(*result)))
+            if (parameter, value) == ("head_proportion", 1.5):
+                crushed = f"{100 * quality.crushed_share(*result):.2f}%"
+        lines.append(f"| {name} | {faces:,} | " + " | ".join(cells) + f" | {crushed} |")
         print(lines[-1], flush=True)
-    ends = [(p, v) for p, values in ENDS.items() for v in values]
     lines += ["", "Corpus characters, folded faces at each end of each parameter:", ""]
-    lines.append("| character | " + " | ".join(f"{p} {v:g}" for p, v in ends) + " |")
+    lines.append(f"| character | {header} |")
     lines.append("|---|" + "---:|" * len(ends))
     for character in corpus.CHARACTERS:
         cells = []

@@ -321,12 +321,13 @@ def test_no_folds_on_the_sample_characters(name, rho):
     assert r["inverted_faces"] == 0
 
 
-@pytest.mark.parametrize("name", ["armadillo", "cow"])
+@pytest.mark.parametrize("name", ["armadillo", "cow", "man", "diplodocus"])
 def test_a_dense_mesh_at_the_lowest_head_proportion_keeps_its_surface_the_right_way_out(name):
     """At head_proportion 1.5, with the automatic skeleton, the targets fold the shoulders
     under the head (575 of the Armadillo's 52,000 faces were left folded, 29 of the cow's
-    5,804): stiffened toward the input's shape there, as on coarse meshes, the folds fall
-    under the corpus check's 0.1% (33 and 3) without crushing the surface."""
+    5,804). Stiffened toward the input's shape there the folds fell to 33 and 3 (the CGAL
+    man's to 342, the diplodocus' to 61); untangled vertex by vertex into the half-spaces where
+    their faces keep the input's side, none is left, and the surface is not crushed."""
     character = cgal(name)
     ms = mesh_set(character)
     before = ms.current_mesh().vertex_matrix().copy()
@@ -335,7 +336,7 @@ def test_a_dense_mesh_at_the_lowest_head_proportion_keeps_its_surface_the_right_
     after = ms.current_mesh().vertex_matrix()
     folds = inverted_faces(before, after, faces)
     assert folds == report["inverted_faces"]
-    assert folds <= quality.FOLD_SHARE * len(faces), f"{folds} of {len(faces)} faces folded"
+    assert folds == 0, f"{folds} of {len(faces)} faces folded"
     assert quality.crushed_share(before, after, faces) <= 0.005
 
 

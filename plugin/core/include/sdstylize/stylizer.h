@@ -137,20 +137,27 @@ class Stylizer {
   /// by 4x more each round, toward smoothness; where that leaves folds that untangling cannot
   /// remove, again from the cut's best, toward the input's shape at the solution's local scale
   /// (local_scale; on a dense mesh only where over kFoldShare of its faces fold). Folds left
-  /// after that are flattened on a coarse mesh (flatten), then untangled vertex by vertex
-  /// (untangle). The global factorization is untouched, so a re-solve stays fast. Returns the
-  /// faces repaired.
+  /// after that are untangled vertex by vertex (untangle), and where some stay, their region
+  /// is flattened (flatten) 1, 2, 4 ... rings wide and untangled again. The global
+  /// factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
   /// One pass of repair_folds from X; `around_head`: the regions do not grow into the vertices
   /// bound to the head unless a fold is there. Returns the folds left.
   int repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool around_head) const;
-  /// Faces of X whose normal turned by more than 90 degrees from the input's (slivers skipped).
+  /// Whether face f of X turned by more than 90 degrees from the input's (slivers never fold).
+  bool is_folded(const Eigen::MatrixXd& X, Eigen::Index f) const;
+  /// Faces of X that is_folded.
   std::vector<int> folded_faces(const Eigen::MatrixXd& X) const;
   /// measure_proportions of X (V or an output), on the weights' subdivision for a coarse mesh:
   /// the extents of its bones' regions, not of where its few vertices happen to lie.
   MeshProportions measure(const Vertices& X) const;
-  /// Last, one vertex at a time: each vertex of a folded face moves toward its neighbours' mean
+  /// One vertex at a time: each vertex of a folded face moves toward its neighbours' mean
   /// where that leaves fewer folded faces around it. Returns the folded faces left.
+  int relax_folds(Eigen::MatrixXd& X) const;
+  /// Last, one vertex at a time: each vertex of a folded face moves into the half-spaces in
+  /// which its faces keep the input's side (the least squares point of those it is short of,
+  /// within the ball of its neighbours), where fewer of its faces fold or as many less deep;
+  /// its neighbours follow while it stays folded. Returns the folded faces left.
   int untangle(Eigen::MatrixXd& X) const;
   /// The vertices of `faces` and `rings` rings of neighbours around them (with `around_head`, not
   /// into the vertices bound to the head unless one of `faces` touches them).
