@@ -7,7 +7,8 @@ each end of each proportion parameter:
 - the CGAL samples with their automatic skeletons, with the share of faces crushed to under
   5% of their scaled area at head_proportion 1.5, the low end of the paper's range (where the
   head is biggest and the body smallest);
-- every corpus character.
+- every corpus character;
+and a third of all of them at values inside each range.
 """
 
 from __future__ import annotations
@@ -26,6 +27,11 @@ ENDS = {
     "head_proportion": (1.5, 5.0),
     "body_width_proportion": (0.2, 1.0),
     "body_to_feet_proportion": (0.3, 5.0),
+}
+MIDDLES = {
+    "head_proportion": (1.75, 2.0, 3.0, 4.0),
+    "body_width_proportion": (0.4, 0.6),
+    "body_to_feet_proportion": (0.6, 1.5, 3.0),
 }
 
 
@@ -75,6 +81,21 @@ def main() -> None:
             cells.append("refused" if result is None else str(quality.inverted_faces(*result)))
         lines.append(f"| {character.name} | " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
+    lines += ["", "All of them at values inside each range (the corpus' refusal aside):", ""]
+    lines.append("| parameter | value | runs | runs that fold | folded faces |")
+    lines.append("|---|---:|---:|---:|---:|")
+    meshes = [CGAL / f"{name}.off" for name in SAMPLES]
+    meshes += [corpus.folder() / character.file for character in corpus.CHARACTERS]
+    for parameter, values in MIDDLES.items():
+        for value in values:
+            folds = []
+            for path in meshes:
+                result = run(path, **{parameter: value})
+                if result is not None:
+                    folds.append(quality.inverted_faces(*result))
+            folding = sum(1 for f in folds if f)
+            lines.append(f"| {parameter} | {value:g} | {len(folds)} | {folding} | {sum(folds)} |")
+            print(lines[-1], flush=True)
     out = REPO / "bench" / "folds.md"
     out.write_text("\n".join(lines) + "\n")
 

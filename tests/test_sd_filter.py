@@ -29,6 +29,7 @@ from sdfilter import (
 )
 from sdstylize import geometry, quality
 from sdstylize.procedural import mirror_map
+from sdstylize.skeleton import Skeleton
 
 
 def height(vertices: np.ndarray) -> float:
@@ -338,6 +339,42 @@ def test_a_dense_mesh_at_the_lowest_head_proportion_keeps_its_surface_the_right_
     assert folds == report["inverted_faces"]
     assert folds == 0, f"{folds} of {len(faces)} faces folded"
     assert quality.crushed_share(before, after, faces) <= 0.005
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "armadillo",
+        "bull",
+        "camel",
+        "cow",
+        "diplodocus",
+        pytest.param(
+            "elephant",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="issue 9: its head bone runs up its raised trunk, so the trunk is the "
+                "head and the ears are not; the head's hold off the ground keeps its legs long",
+            ),
+        ),
+        "homer",
+        "man",
+    ],
+)
+def test_at_the_defaults_every_sample_s_head_grows_against_its_figure(name, tmp_path):
+    """The default head proportion means SD for every character: the head's share of the
+    figure (the bounding box of the vertices nearest the head bone, over the whole one's; an
+    oracle independent of the filter's weights) grows at least 1.5 times, and the measured
+    head proportion stays above 1.1 (the head does not span the whole height)."""
+    ms = mesh_set(cgal(name))
+    before = ms.current_mesh().vertex_matrix().copy()
+    skeleton_file = tmp_path / "skeleton.json"
+    report = ms.apply_filter(sdstylize.FILTER, save_skeleton_file=str(skeleton_file))
+    after = ms.current_mesh().vertex_matrix()
+    skeleton = Skeleton.parse(skeleton_file.read_text())
+    share = quality.head_share_ratio(before, after, skeleton)
+    assert share >= quality.HEAD_SHARE_GROWTH, f"head share grew {share:.3f}x"
+    assert report["measured_head_proportion"] > quality.HEAD_PROPORTION_FLOOR
 
 
 def test_reports_the_measured_proportions_next_to_the_skeletons():
