@@ -512,7 +512,7 @@ int Stylizer::repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool aro
   }
   // Where that leaves some, the targets fold the region outright: replace it by the input's
   // shape at the region's scale laid into the membrane its boundary spans (the displacement
-  // harmonic, as in Tutte's embedding), a ring wider each round, and untangle that.
+  // harmonic, as in Tutte's embedding), twice as many rings wide each round, and untangle that.
   for (int round = 0; round < kRounds && fewest > 0; ++round) {
     X = best;
     if (!flatten(fold_region(inverted(), 1 << round, around_head), X)) continue;
@@ -631,7 +631,7 @@ int Stylizer::untangle(Eigen::MatrixXd& X) const {
     for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
       if (it.row() != i) radius = std::max(radius, (X.row(it.row()).transpose() - mean).norm());
     if ((p - mean).norm() > radius) p = mean + radius * (p - mean).normalized();
-    return p;
+    return p.allFinite() ? p : start;  // (a NaN would pass for unfolded: no comparison holds)
   };
   auto folds_around = [&](int i) {
     int count = 0;
