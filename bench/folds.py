@@ -7,7 +7,7 @@ each end of each proportion parameter:
 - the CGAL samples with their automatic skeletons, with the share of faces crushed to under
   5% of their scaled area at head_proportion 1.5, the low end of the paper's range (where the
   head is biggest and the body smallest);
-- every corpus character;
+- every corpus character, with its crushed faces at head_proportion 1.5 too;
 and a third of all of them at values inside each range.
 """
 
@@ -72,14 +72,16 @@ def main() -> None:
         lines.append(f"| {name} | {faces:,} | " + " | ".join(cells) + f" | {crushed} |")
         print(lines[-1], flush=True)
     lines += ["", "Corpus characters, folded faces at each end of each parameter:", ""]
-    lines.append(f"| character | {header} |")
-    lines.append("|---|" + "---:|" * len(ends))
+    lines.append(f"| character | {header} | crushed at head_proportion 1.5 |")
+    lines.append("|---|" + "---:|" * (len(ends) + 1))
     for character in corpus.CHARACTERS:
-        cells = []
+        cells, crushed = [], ""
         for parameter, value in ends:
             result = run(corpus.folder() / character.file, **{parameter: value})
             cells.append("refused" if result is None else str(quality.inverted_faces(*result)))
-        lines.append(f"| {character.name} | " + " | ".join(cells) + " |")
+            if result is not None and (parameter, value) == ("head_proportion", 1.5):
+                crushed = f"{100 * quality.crushed_share(*result):.2f}%"
+        lines.append(f"| {character.name} | " + " | ".join(cells) + f" | {crushed} |")
         print(lines[-1], flush=True)
     lines += ["", "All of them at values inside each range (the corpus' refusal aside):", ""]
     lines.append("| parameter | value | runs | runs that fold | folded faces |")
