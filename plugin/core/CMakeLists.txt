@@ -11,6 +11,7 @@ add_library(sdstylize_core STATIC
   src/embedding/search.cpp
   src/energy_solve.cpp
   src/energy_terms.cpp
+  src/folds.cpp
   src/laplacian.cpp
   src/measure.cpp
   src/mesh_diagnosis.cpp

@@ -2,6 +2,7 @@ find_package(GTest REQUIRED)
 add_executable(sdstylize_core_tests
   test_embedding.cpp
   test_energy_solve.cpp
+  test_folds.cpp
   test_geometry.cpp
   test_skeleton.cpp
   test_weights_and_terms.cpp

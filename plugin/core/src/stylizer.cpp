@@ -3,6 +3,7 @@
 
 #include "sdstylize/bvh.h"
 #include "sdstylize/energy_solve.h"
+#include "sdstylize/folds.h"
 #include "sdstylize/laplacian.h"
 #include "sdstylize/parts.h"
 #include "sdstylize/subdivision.h"
@@ -45,21 +46,6 @@ Eigen::VectorXd mask_vector(const std::vector<char>& mask) {
 
 std::string count_text(int count, const char* what) {
   return std::to_string(count) + " " + what;
-}
-
-/// The (area-weighted) normal of face f of F laid on the positions P.
-template <class Positions>
-Eigen::Vector3d face_normal(const Positions& P, const Faces& F, Eigen::Index f) {
-  const Eigen::Vector3d a = P.row(F(f, 0));
-  return (Eigen::Vector3d(P.row(F(f, 1))) - a).cross(Eigen::Vector3d(P.row(F(f, 2))) - a);
-}
-
-/// The faces around each of n vertices.
-std::vector<std::vector<int>> face_stars(const Faces& F, Eigen::Index n) {
-  std::vector<std::vector<int>> star(n);
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int c = 0; c < 3; ++c) star[F(f, c)].push_back(static_cast<int>(f));
-  return star;
 }
 
 }  // namespace
@@ -362,7 +348,7 @@ MeshProportions Stylizer::measure(const Vertices& X) const {
 }
 
 bool Stylizer::is_folded(const Eigen::MatrixXd& X, Eigen::Index f) const {
-  return !slivers_[f] && face_normal(setup_.V, setup_.F, f).dot(face_normal(X, setup_.F, f)) < 0;
+  return sds::is_folded(setup_.V, X, setup_.F, slivers_, f);
 }
 
 std::vector<int> Stylizer::folded_faces(const Eigen::MatrixXd& X) const {
@@ -507,7 +493,7 @@ int Stylizer::repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool aro
   }
   X = best;
   if (fewest > 0) {
-    fewest = untangle(X);
+    fewest = untangle_folds(setup_.V, setup_.F, slivers_, X);
     best = X;
   }
   // Where that leaves some, the targets fold the region outright: replace it by the input's
@@ -516,7 +502,7 @@ int Stylizer::repair_pass(Eigen::MatrixXd& X, const Eigen::MatrixXd& b, bool aro
   for (int round = 0; round < kRounds && fewest > 0; ++round) {
     X = best;
     if (!flatten(fold_region(inverted(), 1 << round, around_head), X)) continue;
-    const int left = untangle(X);
+    const int left = untangle_folds(setup_.V, setup_.F, slivers_, X);
     if (left < fewest) {
       fewest = left;
       best = X;
@@ -567,114 +553,6 @@ int Stylizer::relax_folds(Eigen::MatrixXd& X) const {
       }
     }
     if (!moved) break;
-  }
-  int count = 0;
-  for (Eigen::Index f = 0; f < F.rows(); ++f) count += folded(static_cast<int>(f));
-  return count;
-}
-
-int Stylizer::untangle(Eigen::MatrixXd& X) const {
-  const Faces& F = setup_.F;
-  const int n = static_cast<int>(X.rows());
-  const std::vector<std::vector<int>> star = face_stars(F, n);
-  auto folded = [&](int f) { return is_folded(X, f); };
-  // Face f around vertex i, whose other corners are b and c in the face's order, keeps the
-  // input's side for p where n_f . ((b - p) x (c - p)) > 0: linear in p, the half-space
-  // beyond the plane through bc that contains the input normal n_f. A vertex is moved to the
-  // nearest point `depth` |bc| inside all its faces' half-spaces (least squares on the ones
-  // it is short of, an active set): a tenth of the edge, or a hundredth where that fails.
-  struct HalfSpace {
-    Eigen::Vector3d normal;
-    double offset, margin;  // inside where normal . p + offset >= margin
-  };
-  auto place = [&](int i, double depth) {
-    std::vector<HalfSpace> sides;
-    for (int f : star[i]) {
-      if (slivers_[f]) continue;
-      int k = 0;
-      while (F(f, k) != i) ++k;
-      const Eigen::Vector3d b = X.row(F(f, (k + 1) % 3)), c = X.row(F(f, (k + 2) % 3));
-      const Eigen::Vector3d n_in = face_normal(setup_.V, F, f).normalized();
-      Eigen::Vector3d g = (b - c).cross(n_in);
-      const double length = g.norm();
-      if (!(length > 0)) continue;
-      g /= length;
-      sides.push_back({g, n_in.dot(b.cross(c)) / length, depth * (b - c).norm()});
-    }
-    const Eigen::Vector3d start = X.row(i).transpose();
-    Eigen::Vector3d p = start;
-    const double regular = 1e-3;
-    for (int iteration = 0; iteration < 12; ++iteration) {
-      Eigen::Matrix3d M = regular * Eigen::Matrix3d::Identity();
-      Eigen::Vector3d r = regular * start;
-      bool short_of = false;
-      for (const HalfSpace& h : sides)
-        if (h.normal.dot(p) + h.offset < h.margin) {
-          M += h.normal * h.normal.transpose();
-          r += h.normal * (h.margin - h.offset);
-          short_of = true;
-        }
-      if (!short_of) break;
-      const Eigen::Vector3d next = M.ldlt().solve(r);
-      if ((next - p).norm() <= 1e-12 * (1 + p.norm())) break;
-      p = next;
-    }
-    // Where the half-spaces have no common part near i, the least squares point can lie far
-    // off: it is kept in the ball its neighbours span, or it draws a spike.
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    int degree = 0;
-    for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
-      if (it.row() != i) mean += X.row(it.row()).transpose(), ++degree;
-    if (degree == 0) return start;
-    mean /= degree;
-    double radius = 0;
-    for (SparseMatrix::InnerIterator it(L_, i); it; ++it)
-      if (it.row() != i) radius = std::max(radius, (X.row(it.row()).transpose() - mean).norm());
-    if ((p - mean).norm() > radius) p = mean + radius * (p - mean).normalized();
-    return p.allFinite() ? p : start;  // (a NaN would pass for unfolded: no comparison holds)
-  };
-  auto folds_around = [&](int i) {
-    int count = 0;
-    for (int f : star[i]) count += folded(f);
-    return count;
-  };
-  auto inverted_area = [&](int i) {  // of i's folded faces, projected on the input's normals
-    double area = 0;
-    for (int f : star[i])
-      if (!slivers_[f])
-        area += std::max(0.0, -face_normal(setup_.V, F, f).normalized().dot(face_normal(X, F, f)));
-    return area;
-  };
-  std::vector<char> queued(n, 0);
-  std::vector<int> todo;
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    if (folded(static_cast<int>(f)))
-      for (int c = 0; c < 3; ++c)
-        if (!queued[F(f, c)]) queued[F(f, c)] = 1, todo.push_back(F(f, c));
-  constexpr int kSweeps = 256;
-  for (int sweep = 0; sweep < kSweeps && !todo.empty(); ++sweep) {
-    std::vector<int> next;
-    for (int i : todo) queued[i] = 0;
-    for (int i : todo) {
-      const int before = folds_around(i);
-      if (before == 0) continue;
-      const double deficit = inverted_area(i);
-      const Eigen::Vector3d start = X.row(i).transpose();
-      int after = before;
-      for (double depth : {0.1, 0.01}) {
-        X.row(i) = place(i, depth).transpose();
-        after = folds_around(i);
-        // Fewer folds, or as many less deep: a patch folded through unfolds from its rim in.
-        if (after < before || (after == before && inverted_area(i) < deficit)) break;
-        X.row(i) = start.transpose();
-        after = before;
-      }
-      if (after == 0) continue;
-      // Still folded: its neighbours move next, and it again after them.
-      for (SparseMatrix::InnerIterator it(L_, i); it; ++it)  // (i itself among them)
-        if (!queued[it.row()]) queued[it.row()] = 1, next.push_back(static_cast<int>(it.row()));
-    }
-    todo.swap(next);
   }
   int count = 0;
   for (Eigen::Index f = 0; f < F.rows(); ++f) count += folded(static_cast<int>(f));

@@ -137,7 +137,7 @@ class Stylizer {
   /// by 4x more each round, toward smoothness; where that leaves folds that untangling cannot
   /// remove, again from the cut's best, toward the input's shape at the solution's local scale
   /// (local_scale; on a dense mesh only where over kFoldShare of its faces fold). Folds left
-  /// after that are untangled vertex by vertex (untangle), and where some stay, their region
+  /// after that are untangled vertex by vertex (untangle_folds), and where some stay, their region
   /// is flattened (flatten) 1, 2, 4 ... rings wide and untangled again. The global
   /// factorization is untouched, so a re-solve stays fast. Returns the faces repaired.
   int repair_folds(Eigen::MatrixXd& X, const Eigen::MatrixXd& b) const;
@@ -154,11 +154,6 @@ class Stylizer {
   /// One vertex at a time: each vertex of a folded face moves toward its neighbours' mean
   /// where that leaves fewer folded faces around it. Returns the folded faces left.
   int relax_folds(Eigen::MatrixXd& X) const;
-  /// Last, one vertex at a time: each vertex of a folded face moves into the half-spaces in
-  /// which its faces keep the input's side (the least squares point of those it is short of,
-  /// within the ball of its neighbours), where fewer of its faces fold or as many less deep;
-  /// its neighbours follow while it stays folded. Returns the folded faces left.
-  int untangle(Eigen::MatrixXd& X) const;
   /// The vertices of `faces` and `rings` rings of neighbours around them (with `around_head`, not
   /// into the vertices bound to the head unless one of `faces` touches them).
   std::vector<int> fold_region(const std::vector<int>& faces, int rings, bool around_head) const;
