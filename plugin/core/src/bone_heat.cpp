@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "sdstylize/bone_heat.h"
 
+#include "sdstylize/folds.h"
 #include "sdstylize/laplacian.h"
 #include "sdstylize/mesh_diagnosis.h"
 #include "sdstylize/sparse_cholesky.h"
@@ -34,9 +35,7 @@ BoneVisibility bone_visibility(const Vertices& V, const Faces& F, const Skeleton
   // Area-weighted vertex normals, used as lines (either winding works).
   Vertices normal = Vertices::Zero(n, 3);
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const Eigen::Vector3d a = V.row(F(f, 0));
-    const Eigen::Vector3d c =
-        (Eigen::Vector3d(V.row(F(f, 1))) - a).cross(Eigen::Vector3d(V.row(F(f, 2))) - a);
+    const Eigen::Vector3d c = face_normal(V, F, f);
     for (int k = 0; k < 3; ++k) normal.row(F(f, k)) += c.transpose();
   }
 

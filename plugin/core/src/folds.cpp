@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "sdstylize/folds.h"
 
+#include "sdstylize/laplacian.h"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -19,16 +21,7 @@ int untangle_folds(const Vertices& V, const Faces& F, const std::vector<char>& s
   const int n = static_cast<int>(X.rows());
   const std::vector<std::vector<int>> star = face_stars(F, n);
   auto folded = [&](int f) { return is_folded(V, X, F, slivers, f); };
-  // Each vertex's neighbours through its faces.
-  std::vector<std::vector<int>> neighbours(n);
-  for (int i = 0; i < n; ++i) {
-    for (int f : star[i])
-      for (int c = 0; c < 3; ++c)
-        if (F(f, c) != i) neighbours[i].push_back(F(f, c));
-    std::sort(neighbours[i].begin(), neighbours[i].end());
-    neighbours[i].erase(std::unique(neighbours[i].begin(), neighbours[i].end()),
-                        neighbours[i].end());
-  }
+  const SparseMatrix ring = vertex_star(n, F);  // column i: i and its neighbours, sorted
   // Face f around vertex i, whose other corners are b and c in the face's order, keeps the
   // input's side for p where n_f . ((b - p) x (c - p)) > 0: linear in p, the half-space
   // beyond the plane through bc that contains the input normal n_f. A vertex is moved to the
@@ -72,12 +65,15 @@ int untangle_folds(const Vertices& V, const Faces& F, const std::vector<char>& s
     }
     // Where the half-spaces have no common part near i, the least squares point can lie far
     // off: it is kept in the ball its neighbours span, or it draws a spike.
-    if (neighbours[i].empty()) return start;
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int j : neighbours[i]) mean += X.row(j).transpose();
-    mean /= static_cast<double>(neighbours[i].size());
+    int degree = 0;
+    for (SparseMatrix::InnerIterator it(ring, i); it; ++it)
+      if (it.row() != i) mean += X.row(it.row()).transpose(), ++degree;
+    if (degree == 0) return start;
+    mean /= degree;
     double radius = 0;
-    for (int j : neighbours[i]) radius = std::max(radius, (X.row(j).transpose() - mean).norm());
+    for (SparseMatrix::InnerIterator it(ring, i); it; ++it)
+      if (it.row() != i) radius = std::max(radius, (X.row(it.row()).transpose() - mean).norm());
     if ((p - mean).norm() > radius) p = mean + radius * (p - mean).normalized();
     return p.allFinite() ? p : start;  // (a NaN would pass for unfolded: no comparison holds)
   };
@@ -119,15 +115,8 @@ int untangle_folds(const Vertices& V, const Faces& F, const std::vector<char>& s
       }
       if (after == 0) continue;
       // Still folded: its neighbours move next, and it again after them.
-      auto queue = [&](int j) {
-        if (!queued[j]) queued[j] = 1, next.push_back(j);
-      };
-      bool self = false;  // i among them, in index order
-      for (int j : neighbours[i]) {
-        if (!self && j > i) queue(i), self = true;
-        queue(j);
-      }
-      if (!self) queue(i);
+      for (SparseMatrix::InnerIterator it(ring, i); it; ++it)  // (i itself among them)
+        if (!queued[it.row()]) queued[it.row()] = 1, next.push_back(static_cast<int>(it.row()));
     }
     todo.swap(next);
   }

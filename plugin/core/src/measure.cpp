@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "sdstylize/measure.h"
 
+#include "sdstylize/folds.h"
+
 #include <algorithm>
 #include <limits>
 
@@ -85,12 +87,7 @@ int count_inverted_faces(const Vertices& before, const Vertices& after, const Fa
   int count = 0;
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     if (is_sliver_face(before, F, f)) continue;
-    auto normal = [&](const Vertices& V) {
-      const Eigen::Vector3d a = V.row(F(f, 0));
-      return Eigen::Vector3d(
-          (Eigen::Vector3d(V.row(F(f, 1))) - a).cross(Eigen::Vector3d(V.row(F(f, 2))) - a));
-    };
-    const Eigen::Vector3d n0 = normal(before), n1 = normal(after);
+    const Eigen::Vector3d n0 = face_normal(before, F, f), n1 = face_normal(after, F, f);
     if (n0.norm() > 0 && n1.norm() > 0 && n0.dot(n1) < 0) ++count;
   }
   return count;
