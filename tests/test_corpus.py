@@ -235,6 +235,28 @@ def test_a_hunched_biped_s_head_bone_goes_through_its_head(runs: dict[str, quali
     assert run.quality.head_share_ratio >= quality.HEAD_SHARE_GROWTH
 
 
+# Thor's horn tips, his highest vertices on either side of his helmet.
+THOR_HORNS = np.array([[-0.221, 3.003, 0.031], [0.227, 3.002, 0.033]])
+
+
+def test_a_horned_head_s_bone_goes_through_the_head_between_the_horns(
+    runs: dict[str, quality.Run],
+):
+    """Thor's head chain ends on a horn: the slices down from its tip merge into his helmet,
+    which was read as his head merging into his body, so his head bone stood on the horn's
+    side, 0.07 of his height off his helmet's middle, beside his head; his hammer's handle
+    behind his neck was nearest to it (his hammer then grew with his head, and his head share
+    only 1.28 times). A merge that narrows to a neck below is read from the merge: the head
+    and its top lie between the horns."""
+    run = runs["thor"]
+    assert run.skeleton is not None, run.error
+    height = quality.height(run.before, render.axis("+Y"))
+    middle = THOR_HORNS.mean(axis=0)
+    for joint in ("head", "head_top"):
+        assert abs(run.skeleton.joints[joint][0] - middle[0]) < 0.02 * height, joint
+    assert run.skeleton.joints["head_top"][1] > run.skeleton.joints["head"][1] + 0.1 * height
+
+
 @pytest.mark.parametrize("name", [c.name for c in corpus.CHARACTERS if c.template == "biped"])
 def test_a_biped_is_fitted_with_its_head_over_its_body(runs: dict[str, quality.Run], name: str):
     """Thor's hammer left out of the fit, his face too made it cheaper (0.34 against 0.49): his

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 namespace sds {
@@ -567,15 +568,35 @@ void place_biped_head(Placer& P, const Axis& head, double shoulder_height,
   // (past the first slices, which widen quickly over any rounded top).
   int skull = 0, k = 1;
   bool merged = false;
-  for (; k < n; ++k) {
-    if (k >= 3 && area[k] > 2.5 * area[skull]) {
-      merged = true;
-      break;
+  auto read_skull = [&](int first) {
+    skull = first, k = first + 1, merged = false;
+    for (; k < n; ++k) {
+      if (k >= first + 3 && area[k] > 2.5 * area[skull]) {
+        merged = true;
+        break;
+      }
+      if (area[k] > area[skull])
+        skull = k;
+      else if (area[k] < 0.8 * area[skull])
+        break;
     }
-    if (area[k] > area[skull])
-      skull = k;
-    else if (area[k] < 0.8 * area[skull])
-      break;
+  };
+  read_skull(0);
+  // From k down: the narrowest slice (the neck) and the first twice as wide (its base).
+  auto neck_slices = [&]() {
+    int narrow = k, base = k;
+    for (; base + 1 < n && area[base] < 2.0 * area[narrow]; ++base)
+      if (area[base] < area[narrow]) narrow = base;
+    return std::make_pair(narrow, base);
+  };
+  // A merge into slices that then narrow to a neck half as wide, above the shoulders, was a
+  // horn's or an ear's tip merging into the head (thor's horn into his helmet): the skull is
+  // read from the merge.
+  if (merged) {
+    read_skull(k);
+    if (merged || k == n || P.up.dot(centre[skull]) <= shoulder_height ||
+        area[neck_slices().first] > 0.5 * area[skull])
+      read_skull(0);
   }
   // A hunched figure's head, held forward, merges into its hump with no neck between: the
   // slices widen all the way down, and the widest lies at the shoulders, no skull (the
@@ -596,9 +617,7 @@ void place_biped_head(Placer& P, const Axis& head, double shoulder_height,
     P.joint["neck"] = torso.area > 0 ? torso.centroid : shoulder_mid;
     return;
   }
-  int narrow = k, base = k;
-  for (; base + 1 < n && area[base] < 2.0 * area[narrow]; ++base)
-    if (area[base] < area[narrow]) narrow = base;
+  const auto [narrow, base] = neck_slices();
   int chin = narrow;
   while (chin > skull && area[chin] < 1.3 * area[narrow]) --chin;
   const Eigen::Vector3d crown =
