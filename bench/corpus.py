@@ -55,6 +55,7 @@ def row(character: corpus.Character, run: quality.Run) -> dict:
             "reads_sd": q.reads_sd,
             "head_share_ratio": q.head_share_ratio,
             "head_proportion": q.head_proportion,
+            "legs_share_ratio": q.legs_share_ratio,
             "failures": q.failures(),
         }
     return result
@@ -75,19 +76,21 @@ def table(rows: list[dict]) -> str:
         f"{clean} of {len(rows)} clean ({clean / len(rows):.0%}; the target is 90%).",
         "",
         "| character | package | template expected / found | vertices | parts | seams closed "
-        "| parts attached | no folds | reads SD | head share x | head proportion | time (s) |",
-        "|---|---|---|--:|--:|---|---|---|---|--:|--:|--:|",
+        "| parts attached | no folds | reads SD | head share x | head proportion | legs share x "
+        "| time (s) |",
+        "|---|---|---|--:|--:|---|---|---|---|--:|--:|--:|--:|",
     ]
     for r in rows:
         if r["error"]:
-            checks = "refused | | | | | "
+            checks = "refused | | | | | | "
             found = "-"
         else:
             checks = (
                 f"{mark(r['seams_closed'])} ({r['seam_gap']:.2g}) "
                 f"| {mark(r['parts_attached'])} ({r['part_drift']:.2g}) "
                 f"| {mark(r['no_folds'])} ({r['folds']}) | {mark(r['reads_sd'])} "
-                f"| {r['head_share_ratio']:.2f} | {r['head_proportion']:.2f}"
+                f"| {r['head_share_ratio']:.2f} | {r['head_proportion']:.2f} "
+                f"| {r['legs_share_ratio']:.2f}"
             )
             found = r["template"]
         lines.append(
@@ -100,6 +103,10 @@ def table(rows: list[dict]) -> str:
         lines += ["", "Failures:", ""]
         lines += [f"- {r['name']}: refused: {refusal(r['error'])}" for r in refusals]
         lines += [f"- {r['name']}: {'; '.join(r['failures'])}" for r in failures]
+    longer = [r for r in rows if not r["error"] and not r["legs_share_ratio"] < 1]
+    if longer:
+        lines += ["", "Legs not shorter against the figure (legs share x at least 1):", ""]
+        lines += [f"- {r['name']}: {r['legs_share_ratio']:.2f}" for r in longer]
     return "\n".join(lines) + "\n"
 
 

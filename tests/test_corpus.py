@@ -138,6 +138,42 @@ def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quali
     )
 
 
+LONGER_LEGS = {
+    "boar": "its snout joint is drawn back to the middle of its head (the snout hangs too far "
+    "below the head for the snout rule), so the rule that holds a low head up sees a short head "
+    "and keeps the legs at 0.7 of their length while the body shrinks: 1.22",
+    "roman_cavalry": "its rider and spear, carried at their size, make most of the output's "
+    "height, and the horse's low head keeps its legs long: 1.08",
+    "african_elephant": "its trunk is its head bone and reaches the ground, so its legs keep "
+    "their length: 1.00",
+}
+"""The characters whose legs do not get shorter against the figure at the defaults, and why."""
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(
+            c.name,
+            marks=[pytest.mark.xfail(strict=True, reason=LONGER_LEGS[c.name])]
+            if c.name in LONGER_LEGS
+            else [],
+        )
+        for c in corpus.CHARACTERS
+    ],
+)
+def test_at_the_defaults_the_legs_get_shorter_against_the_figure(
+    runs: dict[str, quality.Run], name: str
+):
+    """Issue 9's "its legs get shorter relative to its height": the vertical extent of the
+    vertices nearest the leg bones, over the figure's height, shrinks (quality.legs_share_ratio,
+    an oracle independent of the filter's weights and target skeleton)."""
+    run = runs[name]
+    if run.quality is None:
+        pytest.skip(f"{name} is refused: {run.error}")
+    assert run.quality.legs_share_ratio < 1.0, f"legs share x {run.quality.legs_share_ratio:.3f}"
+
+
 FACING = {"0ad-data": -1.0, "megaglest-data": 1.0}
 """Along z, where each package's animals look: every 0 A.D. animal towards -z, every MegaGlest
 mount towards +z (seen in their pictures)."""

@@ -170,6 +170,28 @@ def test_head_share_of_a_head_doubled_in_size():
     assert quality.head_share_ratio(before, 3 * before, skeleton) == pytest.approx(1.0)
 
 
+def test_legs_share_of_legs_halved_in_length():
+    """Two legs of points (x = +-0.5, y 0..3.5) under the column's spine from the pelvis up:
+    halved in length, with the body and head lowered by 1.75 onto them, their share of the
+    height goes from 3.5 / 12 to 1.75 / 10.25."""
+    column_points, _ = column()
+    legs = np.array([[x, y, 0.0] for x in (-0.5, 0.5) for y in np.linspace(0.0, 3.5, 8)])
+    body = column_points[column_points[:, 1] >= 4.0]
+    before = np.vstack([legs, body])
+    skeleton = column_skeleton()
+    bones = quality.nearest_bones(before, skeleton)
+    assert all(name.endswith(("_thigh", "_shin", "_foot")) for name in bones[: len(legs)])
+    assert not any(
+        name.endswith(("_hip", "_thigh", "_shin", "_foot")) for name in bones[len(legs) :]
+    )
+    after = before.copy()
+    after[: len(legs), 1] /= 2
+    after[len(legs) :, 1] -= 1.75
+    expected = (1.75 / 10.25) / (3.5 / 12)
+    assert quality.legs_share_ratio(before, after, skeleton, UP) == pytest.approx(expected)
+    assert quality.legs_share_ratio(before, 3 * before, skeleton, UP) == pytest.approx(1.0)
+
+
 def sd_quality(after, expected="biped", proportion=2.5):
     before, _ = column()
     faces = np.array([[0, 1, len(before) - 1]])

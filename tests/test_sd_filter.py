@@ -27,7 +27,8 @@ from sdfilter import (
     stylize,
     uniform_laplacian,
 )
-from sdstylize import geometry, quality
+from sdstylize import geometry, quality, render
+from sdstylize.params import UP_AXES
 from sdstylize.procedural import mirror_map
 from sdstylize.skeleton import Skeleton
 
@@ -364,8 +365,9 @@ def test_a_dense_mesh_at_the_lowest_head_proportion_keeps_its_surface_the_right_
 def test_at_the_defaults_every_sample_s_head_grows_against_its_figure(name, tmp_path):
     """The default head proportion means SD for every character: the head's share of the
     figure (the bounding box of the vertices nearest the head bone, over the whole one's; an
-    oracle independent of the filter's weights) grows at least 1.5 times, and the measured
-    head proportion stays above 1.1 (the head does not span the whole height)."""
+    oracle independent of the filter's weights) grows at least 1.5 times, the measured head
+    proportion stays above 1.1 (the head does not span the whole height), and the legs get
+    shorter against the figure (the legs' vertices' extent along up over the height)."""
     ms = mesh_set(cgal(name))
     before = ms.current_mesh().vertex_matrix().copy()
     skeleton_file = tmp_path / "skeleton.json"
@@ -373,6 +375,9 @@ def test_at_the_defaults_every_sample_s_head_grows_against_its_figure(name, tmp_
     after = ms.current_mesh().vertex_matrix()
     skeleton = Skeleton.parse(skeleton_file.read_text())
     share = quality.head_share_ratio(before, after, skeleton)
+    up = render.axis(UP_AXES[int(report["up_axis"])])
+    legs = quality.legs_share_ratio(before, after, skeleton, up)
+    assert legs < 1.0, f"legs share x {legs:.3f}"
     assert share >= quality.HEAD_SHARE_GROWTH, f"head share grew {share:.3f}x"
     assert report["measured_head_proportion"] > quality.HEAD_PROPORTION_FLOOR
 

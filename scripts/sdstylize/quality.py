@@ -15,6 +15,10 @@ of the filter's own diagnostics.
   body: its head joint within 15% of the height of the vertical through the pelvis (a head
   fitted on a raised hand or a hammer's handle is the wrong skeleton, whatever the template).
 
+Next to the four checks, the legs' share of the figure (the vertical extent of the leg bones'
+vertices over the height), output over input: at the defaults it must shrink (issue 9: "its
+legs get shorter relative to its height").
+
 Heights are extents along the character's up axis. `run` loads a file as it comes, runs the
 filter at its defaults with no skeleton file and measures all four.
 """
@@ -51,6 +55,12 @@ HEAD_OVER_BODY = 0.15
 """A biped's head joint lies at most this fraction of the height off the pelvis' vertical (the
 corpus' bipeds: 0.01 to 0.14; thor's head on the hand holding his hammer: 0.20, a fit the filter
 no longer takes)."""
+LEG_BONES = {
+    "biped": ("hip", "thigh", "shin", "foot"),
+    "quadruped": ("thigh", "shin", "hind_foot", "upper_arm", "forearm", "front_foot"),
+}
+"""The bones of the legs, each side's (a biped's hip bone leads from the pelvis to the top of
+its leg; a quadruped's hip bone and scapula lie inside its body)."""
 SLIVER = 0.02
 """A face whose height is below this fraction of its longest edge (plugin's is_sliver_face)."""
 
@@ -79,6 +89,8 @@ class Quality:
     head_proportion: float
     head_offset: float = 0.0
     """A biped's head joint off the vertical through its pelvis, over the height (0 otherwise)."""
+    legs_share_ratio: float = 0.0
+    """The legs' share of the height, output over input (reported, not one of the four checks)."""
 
     @property
     def clean(self) -> bool:
@@ -274,17 +286,33 @@ def inverted_faces(before: Array, after: Array, faces: NDArray[np.int64]) -> int
     return int((turned & real & ~sliver_faces(before, faces)).sum())
 
 
-def head_vertices(vertices: Array, skeleton: Skeleton) -> NDArray[np.bool_]:
-    """The vertices nearer to the head bone's segment than to any other bone's."""
+def nearest_bones(vertices: Array, skeleton: Skeleton) -> NDArray[np.str_]:
+    """Each vertex's nearest bone (by distance to the bone's segment), by name."""
     bones = BONES[skeleton.template]
-    names = list(bones)
     distances = np.stack(
         [
             geometry.segment_distances(vertices, skeleton.joints[p], skeleton.joints[c])
             for p, c in bones.values()
         ]
     )
-    return distances.argmin(axis=0) == names.index("head")
+    return np.array(list(bones))[distances.argmin(axis=0)]
+
+
+def head_vertices(vertices: Array, skeleton: Skeleton) -> NDArray[np.bool_]:
+    """The vertices nearer to the head bone's segment than to any other bone's."""
+    return nearest_bones(vertices, skeleton) == "head"
+
+
+def legs_share_ratio(before: Array, after: Array, skeleton: Skeleton, up: Array) -> float:
+    """(vertical extent of the leg bones' vertices / height) of the output over the same of the
+    input: below 1 when the legs got shorter relative to the figure."""
+    names = [f"{side}_{bone}" for bone in LEG_BONES[skeleton.template] for side in "lr"]
+    legs = np.isin(nearest_bones(before, skeleton), names)
+    if not legs.any():
+        return 0.0
+    share_in = np.ptp(before[legs] @ up) / height(before, up)
+    share_out = np.ptp(after[legs] @ up) / height(after, up)
+    return float(share_out / share_in) if share_in > 0 else 0.0
 
 
 def head_share_ratio(before: Array, after: Array, skeleton: Skeleton) -> float:
@@ -323,6 +351,7 @@ def measure(
     folds = inverted_faces(before, after, faces)
     share = head_share_ratio(before, after, skeleton)
     offset = head_offset(before, skeleton, up)
+    legs = legs_share_ratio(before, after, skeleton, up)
     reads = (
         skeleton.template == expected_template
         and share >= HEAD_SHARE_GROWTH
@@ -344,6 +373,7 @@ def measure(
         head_share_ratio=share,
         head_proportion=head_proportion,
         head_offset=offset,
+        legs_share_ratio=legs,
     )
 
 
