@@ -843,12 +843,28 @@ def past_joint(t: Array, offsets: Array, skeleton: Skeleton) -> Array:
     return np.where((t >= 1) & skeleton.free_end[None], 0.0, past)
 
 
+SKULL_RAMP = 0.5  # section 6: the neck's lengths past its end at which the head's R takes over
+
+
+def across_scales(binding: Binding, deform: Deformation, past: Array) -> Array:
+    """R_j per vertex and bone (n x B): past the end of the bone whose child joint is the head
+    bone's parent joint (the neck), R blends to the head's, fully at SKULL_RAMP."""
+    skeleton = deform.skeleton
+    head = skeleton.bones[skeleton.head]
+    r = np.broadcast_to(deform.r[None], past.shape).copy()
+    for j, bone in enumerate(skeleton.bones):
+        if bone.child == head.parent and bone is not head:
+            ramp = np.clip(past[:, j] / SKULL_RAMP, 0.0, 1.0) * (binding.t[:, j] >= 1)
+            r[:, j] += (deform.r[skeleton.head] - deform.r[j]) * ramp
+    return r
+
+
 def bone_targets(binding: Binding, deform: Deformation, offsets: Array) -> Array:
     """target_j(o) = a''_j + Q_j (along_j(t_j + past) d_j + R_j (o - past d_j)) (n x B x 3)."""
     d = deform.skeleton.d
     past = past_joint(binding.t, offsets, deform.skeleton)
     along = along_bone(binding.t + past, deform.k, deform.stretch, deform.intervals)
-    local = along[..., None] * d[None] + deform.r[None, :, None] * (
+    local = along[..., None] * d[None] + across_scales(binding, deform, past)[..., None] * (
         offsets - past[..., None] * d[None]
     )
     return deform.posed.a[None] + np.einsum("bkl,nbl->nbk", deform.q, local)

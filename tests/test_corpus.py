@@ -141,7 +141,7 @@ def test_at_least_90_percent_of_the_corpus_comes_out_clean(runs: dict[str, quali
 LONGER_LEGS = {
     "boar": "its snout joint is drawn back to the middle of its head (the snout hangs too far "
     "below the head for the snout rule), so the rule that holds a low head up sees a short head "
-    "and keeps the legs at 0.7 of their length while the body shrinks: 1.22",
+    "and keeps the legs at 0.7 of their length while the body shrinks: 1.21",
     "roman_cavalry": "its rider and spear, carried at their size, make most of the output's "
     "height, and the horse's low head keeps its legs long: 1.08",
     "african_elephant": "its trunk is its head bone and reaches the ground, so its legs keep "

@@ -382,6 +382,20 @@ def test_at_the_defaults_every_sample_s_head_grows_against_its_figure(name, tmp_
     assert report["measured_head_proportion"] > quality.HEAD_PROPORTION_FLOOR
 
 
+@pytest.mark.parametrize("name", ["humanoid_A", "humanoid_T"])
+def test_the_head_keeps_its_size(name):
+    """The SD head keeps its size (the head bone keeps its length and width): the procedural
+    biped's head (above its head joint) spans the same box after the filter, within 1% on each
+    axis, with the round-head term off (it rounds the head on purpose). With the neck's width
+    scale on the neck's weight in the skull, humanoid_A's head came out 8% narrower (0.918)."""
+    hero = procedural(name)
+    before = arrays(hero)[0]
+    head = before[:, 1] > hero.joints["head"][1]
+    _, _, after = stylize(hero, w_head_sphere=0.0)
+    ratio = np.ptp(after[head], axis=0) / np.ptp(before[head], axis=0)
+    assert np.abs(ratio - 1).max() < 0.01, ratio
+
+
 def test_reports_the_measured_proportions_next_to_the_skeletons():
     hero = procedural("humanoid_A")
     joints = hero.joints

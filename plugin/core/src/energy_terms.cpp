@@ -7,6 +7,10 @@
 namespace sds {
 namespace {
 
+/// The fraction of the neck's length past its end over which the skull takes the head's width
+/// scale (bone_target).
+constexpr double kSkullRamp = 0.5;
+
 bool is_limb(BoneLabel label) {
   return label == BoneLabel::Hand || label == BoneLabel::Feet;
 }
@@ -20,13 +24,22 @@ bool is_limb(BoneLabel label) {
 /// the surface creases at every joint. So the part along the bone follows along_j, extended
 /// past the ends (the same k within a label group), and only free ends (hand and toe tips)
 /// scale the whole offset by R_j as the paper does.
+///
+/// Past the end of the bone that leads into the head (the neck), the skull is the head's: the
+/// part across takes the head's width scale, ramped in over half the neck's length from the
+/// joint (so the target stays continuous there). With the neck's own, its weight in the skull
+/// narrowed the head that keeps its size: humanoid_A's by 8%.
 Eigen::Vector3d bone_target(const PosedBones& pose, const Rig& rig, int j, double t,
                             const Eigen::Vector3d& offset) {
   const Eigen::Vector3d& axis = pose.axis[j];
   const double past = (t >= 1.0 && rig.free_end[j]) ? 0.0 : offset.dot(axis) / axis.squaredNorm();
+  const SkeletonTemplate& layout = *rig.skeleton.layout;
+  const int head = layout.head_bone;
+  double width = pose.width_scale[j];
+  if (t >= 1.0 && j != head && layout.bones[j].to == layout.bones[head].from)
+    width += (pose.width_scale[head] - width) * std::clamp(past / kSkullRamp, 0.0, 1.0);
   return Eigen::Vector3d(pose.skeleton.a(j)) +
-         pose.rotation[j] *
-             (pose.along(j, t + past) * axis + pose.width_scale[j] * (offset - past * axis));
+         pose.rotation[j] * (pose.along(j, t + past) * axis + width * (offset - past * axis));
 }
 
 /// Sum over the bones of vertex i of w_j * target_j, where `reshape(j, t, offset)` gives the
